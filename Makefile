@@ -1,0 +1,49 @@
+# Two commands: `make showreel` and `make test`. Both set everything up on first run
+# (a .venv with the package, the EGL stack) and skip the setup when it is already done.
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMPS := .stamps
+SEQ := $(VENV)/bin/sequence
+
+.PHONY: setup showreel test bench clips egl lint sheets goldens
+
+setup: $(STAMPS)/venv $(STAMPS)/egl
+
+$(STAMPS)/venv: pyproject.toml
+	@mkdir -p $(STAMPS)
+	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found: sequencer needs Python 3.11 (bpy pins it)"; exit 1; }
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip setuptools wheel
+	$(PY) -m pip install -q -e '.[test]'
+	@touch $@
+
+$(STAMPS)/egl: scripts/ensure-egl.sh
+	@mkdir -p $(STAMPS)
+	./scripts/ensure-egl.sh
+	@touch $@
+
+egl: $(STAMPS)/egl
+
+showreel: setup
+	@mkdir -p renders
+	$(SEQ) render scores/showreel.txt -o renders/showreel.mp4
+
+test: setup
+	$(PY) -m pytest -q
+
+bench: setup
+	$(PY) bench/run.py
+
+clips: $(STAMPS)/venv
+	$(PY) -m sequencer.authoring.build
+
+lint: setup
+	$(SEQ) lint
+
+sheets: setup
+	$(SEQ) moves --sheet docs/moves
+
+goldens: setup
+	$(PY) -m pytest -q tests/test_golden.py --update-goldens

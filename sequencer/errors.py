@@ -1,0 +1,105 @@
+"""The error types: one base, specific subclasses, and compiler-style diagnostics.
+
+Every error a user can cause by bad input is a ``SequencerError``. The CLI catches it,
+prints it (never a traceback) and exits with status 2. A ``Diagnostic`` carries a source
+span and renders like a compiler::
+
+    scores/battle.txt:12:7: error: unknown move 'windmil' (did you mean 'windmill'?)
+        @0:12  windmil for 4s
+               ^^^^^^^
+"""
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+__all__ = [
+    "SequencerError", "ScoreError", "ScoreSyntaxError", "UnknownMoveError",
+    "UnreachableMoveError", "LimitError", "AssetError", "RenderError", "Diagnostic",
+    "did_you_mean",
+]
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One message tied to a place in a file.
+
+    line and col are 1-based; length is the caret span (>= 1). ``source_line`` is the
+    text of that line without its newline, or None when there is no source.
+    """
+    path: str
+    line: int | None
+    col: int | None
+    message: str
+    severity: str = "error"  # "error" | "warning"
+    length: int = 1
+    source_line: str | None = None
+
+    def format(self) -> str:
+        where = self.path
+        if self.line is not None:
+            where += f":{self.line}"
+            if self.col is not None:
+                where += f":{self.col}"
+        out = f"{where}: {self.severity}: {self.message}"
+        if self.source_line is not None and self.col is not None:
+            text = self.source_line.replace("\t", " ")
+            out += "\n    " + text + "\n    " + " " * (self.col - 1) + "^" * max(1, self.length)
+        return out
+
+    def to_json(self) -> dict:
+        return {"path": self.path, "line": self.line, "col": self.col,
+                "severity": self.severity, "message": self.message}
+
+
+class SequencerError(Exception):
+    """Base of every user-facing error. ``diagnostics`` may hold several located problems."""
+
+    exit_code = 2
+
+    def __init__(self, message: str, diagnostics: Sequence[Diagnostic] = ()):
+        super().__init__(message)
+        self.message = message
+        self.diagnostics = list(diagnostics)
+
+    def format(self) -> str:
+        if self.diagnostics:
+            return "\n".join(d.format() for d in self.diagnostics)
+        return f"error: {self.message}"
+
+
+class ScoreError(SequencerError):
+    """A problem in a score file (one or more diagnostics)."""
+
+
+class ScoreSyntaxError(ScoreError):
+    """The score text does not follow the grammar."""
+
+
+class UnknownMoveError(ScoreError):
+    """A request names a move the library does not have."""
+
+
+class UnreachableMoveError(ScoreError):
+    """A requested move cannot be reached through the graph."""
+
+
+class LimitError(SequencerError):
+    """A physical limit cannot be honoured (e.g. an impossible request under --strict)."""
+
+
+class AssetError(SequencerError):
+    """A malformed or inconsistent asset: skeleton, clip, manifest, character."""
+
+
+class RenderError(SequencerError):
+    """Rendering cannot proceed (no EGL, bad size, bad output path...)."""
+
+
+def did_you_mean(word: str, candidates: Iterable[str], n: int = 1) -> str:
+    """' (did you mean 'x'?)' for the closest candidate, or '' when none is close."""
+    matches = difflib.get_close_matches(word, list(candidates), n=n, cutoff=0.6)
+    if not matches:
+        return ""
+    return " (did you mean " + " or ".join(f"'{m}'" for m in matches) + "?)"
