@@ -157,3 +157,55 @@ def test_same_plan_gives_a_byte_identical_timeline_file(tmp_path):
         assert {"fps", "joint_names", "parents", "offsets", "rotations", "root_translation",
                 "positions", "segment", "plan"} <= set(z.files)
         assert z["rotations"].dtype == np.float32 and z["rotations"].shape == (16, J, 4)
+
+
+# ----------------------------------------------------------------- checks on every bake
+from sequencer.bakecheck import check_timeline  # noqa: E402
+from sequencer.timeline import Timeline  # noqa: E402
+
+
+def _tl(pos, rot=None, seg=None):
+    F = pos.shape[0]
+    rot = Q.identity((F, J)) if rot is None else rot
+    seg = np.zeros(F, np.int32) if seg is None else seg
+    return Timeline(30, SK, rot.astype(np.float32), pos[:, 0].astype(np.float32),
+                    pos.astype(np.float32), seg, "{}")
+
+
+def _standing(F):
+    pos, _ = forward_kinematics(SK, Q.identity((F, J)), np.tile([0, 0.95, 0], (F, 1)))
+    return pos
+
+
+def test_check_clean_timeline_has_no_issues():
+    assert check_timeline(_tl(_standing(10))) == []
+
+
+def test_check_flags_a_jump_at_a_segment_boundary():
+    pos = _standing(10)
+    pos[5:, :, 0] += 0.10  # 10 cm teleport at the boundary
+    seg = np.array([0] * 5 + [1] * 5, np.int32)
+    issues = check_timeline(_tl(pos, seg=seg))
+    assert [i.check for i in issues] == ["continuity"] and issues[0].frame == 5
+
+
+def test_check_ignores_the_same_jump_inside_a_segment():
+    pos = _standing(10)
+    pos[5:, :, 0] += 0.10
+    assert check_timeline(_tl(pos)) == []
+
+
+def test_check_flags_floor_penetration_with_body_radius():
+    pos = _standing(4)
+    pos[2, :, 1] -= 0.06  # feet 6 cm down: beyond radius + 2 cm
+    issues = check_timeline(_tl(pos))
+    assert {i.check for i in issues} == {"floor"} and all(i.frame == 2 for i in issues)
+
+
+def test_check_flags_nan_and_non_unit_quaternions():
+    pos = _standing(3)
+    rot = Q.identity((3, J))
+    rot[1, 4] *= 1.1
+    assert [i.check for i in check_timeline(_tl(pos, rot))] == ["unit"]
+    pos[2, 3, 0] = np.nan
+    assert [i.check for i in check_timeline(_tl(pos, rot))] == ["nan"]
