@@ -1,1 +1,28 @@
-"""sequencer."""
+"""sequencer: an offline sequencer that turns breakdance choreography into video.
+
+The pipeline is a row of stages with plain data between them::
+
+    parse → Score → resolve (FSM) → Plan → bake → Timeline → render → MP4 / EXR / PNG
+
+Only ``sequencer.render`` imports pyrender, OpenGL or bpy; everything here imports
+without a GL stack. Conventions (axes, quaternion order, time) are in
+``sequencer.glossary``.
+"""
+from __future__ import annotations
+
+from .clip import Clip, load_clip, save_clip
+from .errors import (AssetError, LimitError, RenderError, ScoreError, ScoreSyntaxError, SequencerError,
+                     UnknownMoveError, UnreachableMoveError)
+from .library import MoveLibrary, load_library
+from .skeleton import Skeleton, load_skeleton
+from .timeline import Timeline, load_timeline, save_timeline
+
+__all__ = [
+    "Clip", "load_clip", "save_clip",
+    "SequencerError", "ScoreError", "ScoreSyntaxError", "UnknownMoveError", "UnreachableMoveError",
+    "LimitError", "AssetError", "RenderError",
+    "MoveLibrary", "load_library", "Skeleton", "load_skeleton",
+    "Timeline", "load_timeline", "save_timeline",
+]
+
+__version__ = "0.1.0"

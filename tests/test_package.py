@@ -1,0 +1,28 @@
+"""The package imports without any GL stack; only sequencer.render may import GL or bpy."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_import_sequencer_loads_no_gl_or_bpy():
+    code = ("import sys, sequencer, sequencer.pipeline, sequencer.bake, sequencer.library, sequencer.cli;"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('pyrender', 'OpenGL', 'bpy')];"
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_only_the_render_package_imports_gl():
+    offenders = []
+    for p in (REPO / "sequencer").rglob("*.py"):
+        if "render" in p.relative_to(REPO / "sequencer").parts:
+            continue
+        text = p.read_text(encoding="utf-8")
+        for mod in ("import pyrender", "from pyrender", "import OpenGL", "from OpenGL", "import bpy"):
+            if mod in text:
+                offenders.append(f"{p.relative_to(REPO)}: {mod}")
+    assert offenders == []
