@@ -38,8 +38,10 @@ Writing (``write_bvh``)
     Site (2 cm along the bone) so that their names survive. Files are written atomically.
 
     In Blender: File > Import > Motion Capture (.bvh), set **Scale 0.01** (centimetres
-    to metres), **Forward Z** and **Up Y** (the dancer then faces Blender's front view,
-    -Y). With the default Forward -Z the dancer faces away from the front view.
+    to metres) and keep the defaults **Forward -Z, Up Y**: BVH (x, y, z) becomes Blender
+    (x, -z, y), so the dancer stands on Blender's floor facing the front view (-Y), and
+    every joint lands where our forward kinematics puts it (tests/test_bvh.py checks this
+    with bpy to 1e-5 m).
 """
 from __future__ import annotations
 

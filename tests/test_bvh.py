@@ -328,3 +328,41 @@ def test_real_files_parse(name, joints, frames, fps):
     assert take.num_joints == joints and take.num_frames == frames and take.fps == fps
     pos = take.forward_kinematics()[0]
     assert np.isfinite(pos).all()
+
+
+BLENDER_CHECK = r"""
+import sys, json
+import numpy as np
+import bpy
+bpy.ops.import_anim.bvh(filepath=sys.argv[1], global_scale=0.01, axis_forward="-Z", axis_up="Y")
+ob = bpy.context.object
+names = json.loads(sys.argv[2])
+out = []
+for f in range(int(sys.argv[3])):
+    bpy.context.scene.frame_set(f + 1)
+    out.append([list(ob.matrix_world @ ob.pose.bones[n].head) for n in names])
+np.save(sys.argv[4], np.array(out))
+"""
+
+
+@pytest.mark.bpy
+def test_blender_imports_the_written_file_at_our_joint_positions(tmp_path):
+    """Blender's own BVH importer (Scale 0.01, Forward -Z, Up Y) puts every joint where
+    our FK does, with BVH (x, y, z) -> Blender (x, -z, y)."""
+    import json
+    import subprocess
+    import sys
+    pytest.importorskip("bpy")
+    sk, rot, tr = big_rotation_clip(F=3, seed=11)
+    p = tmp_path / "b.bvh"
+    write_bvh(p, sk, rot, tr, fps=30)
+    script = tmp_path / "check.py"
+    script.write_text(BLENDER_CHECK)
+    out = tmp_path / "heads.npy"
+    r = subprocess.run([sys.executable, str(script), str(p), json.dumps(list(sk.names)), "3", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    heads = np.load(out)
+    pos = forward_kinematics(sk, rot, tr)[0]
+    expect = np.stack([pos[..., 0], -pos[..., 2], pos[..., 1]], axis=-1)
+    assert np.abs(heads - expect).max() < 1e-5
