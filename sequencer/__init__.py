@@ -14,6 +14,7 @@ from .clip import Clip, load_clip, save_clip
 from .errors import (AssetError, LimitError, RenderError, ScoreError, ScoreSyntaxError, SequencerError,
                      UnknownMoveError, UnreachableMoveError)
 from .library import MoveLibrary, load_library
+from .score import Request, Score, load_score, parse_score
 from .skeleton import Skeleton, load_skeleton
 from .timeline import Timeline, load_timeline, save_timeline
 
@@ -21,7 +22,7 @@ __all__ = [
     "Clip", "load_clip", "save_clip",
     "SequencerError", "ScoreError", "ScoreSyntaxError", "UnknownMoveError", "UnreachableMoveError",
     "LimitError", "AssetError", "RenderError",
-    "MoveLibrary", "load_library", "Skeleton", "load_skeleton",
+    "MoveLibrary", "load_library", "Score", "Request", "load_score", "parse_score", "Skeleton", "load_skeleton",
     "Timeline", "load_timeline", "save_timeline",
 ]
 
