@@ -1,0 +1,407 @@
+"""The library linter (sequencer.lint) and the `lint` / `moves` commands, on synthetic clips
+built on the generic skeleton, plus one run on the real built-in library."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sequencer import lint as L
+from sequencer import quat as Q
+from sequencer.clip import Clip, save_clip
+from sequencer.library import FatigueLimit, load_library
+from sequencer.skeleton import load_skeleton
+
+REPO = Path(__file__).resolve().parent.parent
+SK = load_skeleton()
+J = SK.num_joints
+X = np.array([1.0, 0.0, 0.0])
+Y = np.array([0.0, 1.0, 0.0])
+
+
+def rest_clip(name, n, loop=False, fps=30.0, contacts=None, **kw):
+    """The rest T-pose, standing on the floor, for n samples (clean by construction)."""
+    rot = np.tile(Q.identity((1, J)), (n, 1, 1))
+    tr = np.tile(SK.offsets[0], (n, 1))
+    return Clip(name, rot, tr, fps, loop=loop, contacts=contacts or {}, **kw)
+
+
+def edit(clip, rot=None, tr=None, **kw):
+    return dataclasses.replace(clip, rotations=clip.rotations if rot is None else rot,
+                               root_translation=clip.root_translation if tr is None else tr, **kw)
+
+
+def feet(n):
+    return {"foot_l": np.ones(n, bool), "foot_r": np.ones(n, bool)}
+
+
+def checks(recs):
+    return sorted({v.check for v in recs})
+
+
+# ---------------------------------------------------------------- per-clip checks
+def test_rest_pose_loop_with_planted_feet_is_clean():
+    row, recs = L.lint_clip(rest_clip("stand", 10, loop=True, contacts=feet(10)), SK)
+    assert recs == [], [v.format() for v in recs]
+    assert row.seam_cm == pytest.approx(0.0) and row.yaw_rev_s == pytest.approx(0.0)
+
+
+def test_loop_seam_jump_is_flagged():
+    c = rest_clip("wave", 20, loop=True)
+    rot = c.rotations.copy()
+    # the left arm swings up 2 degrees a frame, so the seam (38 degrees back down) jumps
+    ang = np.radians(2.0) * np.arange(20)
+    rot[:, SK.index("shoulder_l")] = Q.from_axis_angle(np.array([0, 0, 1.0]), ang)
+    row, recs = L.lint_clip(edit(c, rot), SK)
+    seam = [v for v in recs if v.check == "seam"]
+    assert len(seam) == 1 and seam[0].frame == 19 and seam[0].joint == "palm_l"
+    assert row.seam_cm > row.seam_limit_cm
+
+
+def test_loop_seam_with_the_root_delta_applied_passes():
+    # walking 1 cm a frame along +Z; the cycle delta carries the root on: no seam jump
+    c = rest_clip("walk", 10, loop=True, cycle_translation=np.array([0.0, 0.0, 0.10]))
+    tr = c.root_translation.copy()
+    tr[:, 2] = 0.01 * np.arange(10)
+    row, recs = L.lint_clip(edit(c, tr=tr), SK)
+    assert "seam" not in checks(recs)
+    assert row.seam_cm == pytest.approx(1.0, abs=1e-4)
+
+
+def test_sliding_planted_foot_is_flagged_with_its_frame_and_joint():
+    c = rest_clip("skate", 8, contacts={"foot_l": np.ones(8, bool)})
+    tr = c.root_translation.copy()
+    tr[4:, 0] += 0.02 * np.arange(1, 5)            # from frame 4 on: 2 cm a frame
+    _, recs = L.lint_clip(edit(c, tr=tr), SK)
+    slide = [v for v in recs if v.check == "plant.slide"]
+    assert [(v.clip, v.frame, v.frames, v.joint) for v in slide] == [("skate", 4, (4, 7), "foot_l")]
+    assert slide[0].figure == pytest.approx(2.0, abs=1e-4)
+
+
+def test_planted_foot_lifted_5cm_is_flagged():
+    c = rest_clip("hop", 3, contacts=feet(3))
+    tr = c.root_translation.copy()
+    tr[1, 1] += 0.05
+    _, recs = L.lint_clip(edit(c, tr=tr), SK)
+    assert {(v.check, v.frame, v.joint) for v in recs} == {
+        ("plant.height", 1, "foot_l"), ("plant.height", 1, "foot_r")}
+
+
+def test_unknown_contact_name_is_flagged():
+    _, recs = L.lint_clip(rest_clip("c", 3, contacts={"tail": np.ones(3, bool)}), SK)
+    assert [(v.check, v.joint) for v in recs] == [("plant.height", "tail")]
+
+
+def test_body_5cm_under_the_floor_is_flagged():
+    c = rest_clip("sink", 3)
+    tr = c.root_translation.copy()
+    tr[2, 1] -= 0.035          # feet at rest: centre 1.5 cm, radius 3 cm -> surface at -5 cm
+    _, recs = L.lint_clip(edit(c, tr=tr), SK)
+    floor = {(v.frame, v.joint) for v in recs if v.check == "floor"}
+    assert (2, "foot_l") in floor and (2, "foot_r") in floor
+    assert all(f == 2 for f, _ in floor)
+
+
+def test_knee_bent_backwards_15deg_is_flagged_and_5deg_is_not():
+    for deg, flagged in [(-15.0, True), (-5.0, False), (60.0, False)]:
+        c = rest_clip("leg", 2)
+        rot = c.rotations.copy()
+        rot[:, SK.index("knee_r")] = Q.from_axis_angle(X, np.radians(deg))
+        row, recs = L.lint_clip(edit(c, rot), SK)
+        hyper = [(v.joint, round(v.figure, 3)) for v in recs if v.check == "hyperextension"]
+        assert hyper == ([("knee_r", 15.0)] if flagged else []), (deg, hyper)
+        assert row.hyper_deg == pytest.approx(max(0.0, -deg), abs=1e-3)
+
+
+def test_elbow_bent_backwards_is_flagged():
+    c = rest_clip("arm", 2)
+    rot = c.rotations.copy()
+    # left forearm (+X) swung back to -Z: rotation about +Y, the wrong way for this elbow
+    rot[:, SK.index("elbow_l")] = Q.from_axis_angle(Y, np.radians(20.0))
+    _, recs = L.lint_clip(edit(c, rot), SK)
+    assert [(v.joint, round(v.figure, 3)) for v in recs] == [("elbow_l", 20.0)]
+
+
+def test_elbow_flexed_forward_passes():
+    c = rest_clip("arm", 2)
+    rot = c.rotations.copy()
+    rot[:, SK.index("elbow_l")] = Q.from_axis_angle(-Y, np.radians(90.0))
+    rot[:, SK.index("elbow_r")] = Q.from_axis_angle(Y, np.radians(90.0))
+    assert L.lint_clip(edit(c, rot), SK)[1] == []
+
+
+def spin_clip(name="spin", n=30, deg_per_frame=12.0, fps=30.0):
+    """The rest pose turning about +Y at deg_per_frame; the cycle delta closes the turn."""
+    c = rest_clip(name, n, loop=True, fps=fps, cycle_yaw_deg=deg_per_frame * n)
+    rot = c.rotations.copy()
+    rot[:, 0] = Q.yaw_quat(np.radians(deg_per_frame) * np.arange(n))
+    return edit(c, rot)
+
+
+def test_spin_in_its_band_passes_and_measures_its_rate():
+    row, recs = L.lint_clip(spin_clip(), SK, band=L.Band(0.9, 1.1, "test"))
+    assert recs == []
+    assert row.yaw_rev_s == pytest.approx(1.0)
+
+
+def test_spin_outside_its_band_is_flagged():
+    row, recs = L.lint_clip(spin_clip(deg_per_frame=30.0), SK, band=L.Band(0.9, 1.1, "test"))
+    assert [(v.check, v.clip, round(v.figure, 6)) for v in recs] == [("speed", "spin", 2.5)]
+
+
+def test_seed_swipe_rate_lies_in_the_swipe_band():
+    bands = L.load_bands()
+    row, recs = L.lint_clip(spin_clip("swipe", 22, 84.1 / 22, 25.0), SK, band=bands["swipe"])
+    assert recs == [] and row.yaw_rev_s == pytest.approx(0.26548, abs=1e-4)
+    fast, recs = L.lint_clip(spin_clip("swipe", 22, 88.0 / 22, 25.0), SK, band=bands["swipe"])
+    assert checks(recs) == ["speed"]
+
+
+def test_bands_file_has_the_moves_md_figures():
+    b = L.load_bands()
+    assert not b["toprock"].checked
+    assert (b["windmill"].lo, b["windmill"].hi) == pytest.approx((1 / 1.2, 1 / 0.8))
+    assert (b["headspin.drill"].lo, b["headspin.drill"].hi) == (2.0, 4.0)
+    assert (b["footwork.sixstep"].lo, b["footwork.sixstep"].hi) == pytest.approx((0.5, 1 / 1.5))
+    assert (b["flare"].lo, b["flare"].hi) == pytest.approx((1.0, 1.25))
+
+
+def test_malformed_band_file_is_an_asset_error(tmp_path):
+    from sequencer.errors import AssetError
+    p = tmp_path / "b.toml"
+    p.write_text("[spin]\nrev_per_s = [2, 1]\n")
+    with pytest.raises(AssetError, match="b.toml"):
+        L.load_bands(p)
+
+
+# ---------------------------------------------------------------- library checks
+MANIFEST = """
+[library]
+fps = 30
+entry = "stand"
+
+[[state]]
+name = "stand"
+kind = "loop"
+clip = "stand"
+frames = 10
+exit_frames = [0, 5]
+
+[[state]]
+name = "spin"
+kind = "loop"
+clip = "spin"
+frames = 30
+exit_frames = [0]
+
+[[bridge]]
+from = "stand"
+to = "spin"
+clip = "stand.to.spin"
+frames = 4
+exit_frames = [0, 5]
+
+[[bridge]]
+from = "spin"
+to = "stand"
+frames = 0
+"""
+BANDS = {"spin": L.Band(0.9, 1.1, "test"), "stand": L.Band(None, None, "none")}
+
+
+def library(tmp_path, text=MANIFEST):
+    p = tmp_path / "library.toml"
+    p.write_text(text)
+    return load_library(p)
+
+
+def good_clips():
+    return {"stand": rest_clip("stand", 10, loop=True, contacts=feet(10)),
+            "spin": spin_clip(),
+            "stand.to.spin": rest_clip("stand.to.spin", 5)}
+
+
+def test_clean_synthetic_library_passes(tmp_path):
+    rep = L.lint_library(library(tmp_path), good_clips(), SK, BANDS)
+    assert rep.ok, rep.format()
+    assert [r.clip for r in rep.rows] == ["stand", "spin", "stand.to.spin"]
+
+
+def test_bridge_first_pose_off_the_source_exit_pose_is_flagged(tmp_path):
+    clips = good_clips()
+    b = clips["stand.to.spin"]
+    rot = b.rotations.copy()
+    rot[0, SK.index("shoulder_l")] = Q.from_axis_angle(np.array([0, 0, 1.0]), np.radians(30.0))
+    clips["stand.to.spin"] = edit(b, rot)
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    br = [v for v in rep.violations if v.check == "bridge"]
+    assert {v.joint for v in br} == {"elbow_l", "wrist_l", "palm_l"}
+    assert all(v.clip == "stand.to.spin" and v.frame == 0 for v in br)
+    assert br[0].joint == "palm_l"            # worst first
+    # both exit frames are checked, each named
+    assert {("exit frame 0" in v.message, "exit frame 5" in v.message) for v in br} == {(True, False), (False, True)}
+
+
+def test_bridge_is_checked_at_every_listed_exit_frame(tmp_path):
+    clips = good_clips()
+    s = clips["stand"]
+    rot = s.rotations.copy()
+    # stand raises the left arm smoothly, 30 degrees at frame 5, down again at 0
+    ang = np.radians(30.0) * np.sin(np.pi * np.arange(10) / 10) ** 2
+    rot[:, SK.index("shoulder_l")] = Q.from_axis_angle(np.array([0, 0, 1.0]), ang)
+    clips["stand"] = edit(s, rot)
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    br = [v for v in rep.violations if v.check == "bridge"]
+    assert br and all("exit frame 5" in v.message for v in br), rep.format()
+
+
+def test_bridge_last_pose_off_the_target_entry_pose_is_flagged(tmp_path):
+    clips = good_clips()
+    b = clips["stand.to.spin"]
+    tr = b.root_translation.copy()
+    tr[-1, 1] += 0.05                         # ends 5 cm too high
+    clips["stand.to.spin"] = edit(b, tr=tr)
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    br = [v for v in rep.violations if v.check == "bridge"]
+    assert br and all(v.frame == 4 and "entry frame 0" in v.message for v in br)
+    assert br[0].figure == pytest.approx(5.0, abs=1e-3)
+
+
+def test_bridge_endpoints_ignore_a_floor_transform(tmp_path):
+    clips = good_clips()
+    b = clips["stand.to.spin"]
+    rot = b.rotations.copy()
+    tr = b.root_translation.copy()
+    rot[:, 0] = Q.yaw_quat(np.radians(100.0))
+    tr[:, [0, 2]] += [2.0, -1.0]
+    clips["stand.to.spin"] = edit(b, rot, tr)
+    assert L.lint_library(library(tmp_path), clips, SK, BANDS).ok
+
+
+def test_direct_edge_with_mismatched_poses_is_flagged(tmp_path):
+    clips = good_clips()
+    s = clips["spin"]
+    rot = s.rotations.copy()
+    rot[:, SK.index("knee_l")] = Q.from_axis_angle(X, np.radians(40.0))   # spin on a bent leg
+    clips["spin"] = edit(s, rot)
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    direct = [v for v in rep.violations if v.clip == "spin->stand"]
+    assert direct and {v.check for v in direct} == {"bridge"}
+
+
+def test_missing_clip_is_flagged(tmp_path):
+    clips = good_clips()
+    del clips["stand.to.spin"]
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    assert [(v.check, v.clip) for v in rep.violations] == [("graph", "stand->spin")]
+
+
+def test_sample_count_that_disagrees_with_the_manifest_is_flagged(tmp_path):
+    clips = good_clips()
+    clips["stand.to.spin"] = rest_clip("stand.to.spin", 4)    # frames = 4 needs 5 samples
+    clips["spin"] = spin_clip(n=31, deg_per_frame=360 / 31)     # loop frames = 30 needs 30
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    g = [(v.clip, v.figure, v.limit) for v in rep.violations if v.check == "graph"]
+    assert ("stand->spin", 4, 5) in g and ("spin", 31, 30) in g
+
+
+def test_one_shot_clip_for_a_loop_state_is_flagged(tmp_path):
+    clips = good_clips()
+    clips["stand"] = rest_clip("stand", 10, loop=False, contacts=feet(10))
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    assert any(v.check == "graph" and "not a loop" in v.message for v in rep.violations)
+
+
+def test_exit_frame_missing_from_a_short_clip_is_flagged(tmp_path):
+    clips = good_clips()
+    clips["stand"] = rest_clip("stand", 4, loop=True, contacts=feet(4))
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    msgs = [v.message for v in rep.violations if v.check == "graph"]
+    assert any("exit frame 5 does not exist" in m for m in msgs)
+
+
+def test_graph_not_strongly_connected_is_flagged(tmp_path):
+    text = MANIFEST.replace('[[bridge]]\nfrom = "spin"\nto = "stand"\nframes = 0\n', "")
+    rep = L.lint_library(library(tmp_path, text), good_clips(), SK, BANDS)
+    g = [v for v in rep.violations if v.check == "graph"]
+    assert len(g) == 1 and "not strongly connected" in g[0].message and "spin" in g[0].message
+
+
+def test_limit_naming_a_missing_state_is_flagged(tmp_path):
+    lib = dataclasses.replace(library(tmp_path),
+                              fatigue=(FatigueLimit("tired", "spin", 3.0, "nap", 1.0),))
+    rep = L.lint_library(lib, good_clips(), SK, BANDS)
+    assert [(v.check, v.clip) for v in rep.violations] == [("graph", "tired")]
+    assert "'nap'" in rep.violations[0].message
+
+
+def test_report_prints_a_row_per_clip_and_each_violation(tmp_path):
+    from rich.console import Console
+    clips = good_clips()
+    del clips["stand.to.spin"]
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    con = Console(width=200, record=True)
+    rep.print(con)
+    text = con.export_text()
+    assert "stand" in text and "spin" in text and "bridge has no built clip" in text
+
+
+# ---------------------------------------------------------------- commands
+def write_library(tmp_path, clips):
+    (tmp_path / "library.toml").write_text(MANIFEST)
+    (tmp_path / "lint_bands.toml").write_text('[spin]\nrev_per_s = [0.9, 1.1]\n')
+    d = tmp_path / "clips" / "built"
+    d.mkdir(parents=True)
+    for name, c in clips.items():
+        save_clip(c, d / f"{name}.npz")
+    return tmp_path
+
+
+def run_cli(argv):
+    from sequencer.cli import main
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+        raise SystemExit(0)
+    return e.value.code
+
+
+def test_lint_command_exits_0_on_a_clean_library(tmp_path, capsys):
+    d = write_library(tmp_path, good_clips())
+    assert run_cli(["lint", "--library", str(d)]) == 0
+    assert "clean" in capsys.readouterr().out
+
+
+def test_lint_command_exits_1_on_a_violation(tmp_path, capsys):
+    clips = good_clips()
+    clips["spin"] = spin_clip(deg_per_frame=30.0)
+    d = write_library(tmp_path, clips)
+    assert run_cli(["lint", "--library", str(d)]) == 1
+    assert "speed" in capsys.readouterr().out
+
+
+def test_lint_command_on_a_bad_manifest_exits_2_without_traceback(tmp_path, capsys):
+    (tmp_path / "library.toml").write_text("[library]\nfps = 0\n")
+    assert run_cli(["lint", "--library", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "library.toml" in err and "Traceback" not in err
+
+
+def test_moves_lists_states_groups_bridges_and_limits(capsys):
+    assert run_cli(["moves"]) == 0
+    out = capsys.readouterr().out
+    for word in ("states", "groups", "bridges", "limits", "headspin.drill", "drill_fatigue",
+                 "overspeed", "glide.to.drill"):
+        assert word in out
+
+
+# ---------------------------------------------------------------- the real library
+def test_builtin_library_lints_clean():
+    built = REPO / "assets" / "clips" / "built"
+    if not built.is_dir() or not any(built.glob("*.npz")):
+        pytest.skip("no built clips in assets/clips/built/ yet (run `make clips`)")
+    from sequencer.library import load_library as load
+    lib = load()
+    rep = L.lint_library(lib, L.load_available_clips(lib), SK)
+    assert rep.ok, f"{len(rep.violations)} violation(s):\n" + rep.format()
