@@ -447,7 +447,14 @@ def lint_library(library, clips: Mapping[str, object], skeleton,
         if v.clip in rows:
             rows[v.clip].violations += 1
     report.violations += bridge_recs
-    report.violations += _graph(library, clips, skeleton)
+    graph = _graph(library, clips, skeleton)
+    clip_of = {s.name: s.clip for s in library.states.values()}
+    clip_of.update({b.name: b.clip for b in library.bridges if b.clip})
+    for v in graph:
+        row = rows.get(clip_of.get(v.clip, ""))
+        if row is not None:
+            row.violations += 1
+    report.violations += graph
     return report
 
 

@@ -350,6 +350,7 @@ def test_report_prints_a_row_per_clip_and_each_violation(tmp_path):
 
 # ---------------------------------------------------------------- commands
 def write_library(tmp_path, clips):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     (tmp_path / "library.toml").write_text(MANIFEST)
     (tmp_path / "lint_bands.toml").write_text('[spin]\nrev_per_s = [0.9, 1.1]\n')
     d = tmp_path / "clips" / "built"
@@ -405,3 +406,25 @@ def test_builtin_library_lints_clean():
     lib = load()
     rep = L.lint_library(lib, L.load_available_clips(lib), SK)
     assert rep.ok, f"{len(rep.violations)} violation(s):\n" + rep.format()
+
+
+def test_moves_sheet_writes_one_sheet_per_clip(tmp_path, monkeypatch, capsys):
+    import sys
+    import types
+    calls = []
+
+    def contact_sheet(clip, skeleton, path, n=8):
+        calls.append((clip.name, Path(path).name, n))
+        Path(path).write_bytes(b"png")
+
+    fake = types.ModuleType("sequencer.authoring.sheet")
+    fake.contact_sheet = contact_sheet
+    if "sequencer.authoring" not in sys.modules:
+        monkeypatch.setitem(sys.modules, "sequencer.authoring", types.ModuleType("sequencer.authoring"))
+    monkeypatch.setitem(sys.modules, "sequencer.authoring.sheet", fake)
+    d = write_library(tmp_path / "lib", good_clips())
+    out = tmp_path / "sheets"
+    assert run_cli(["moves", "--library", str(d), "--sheet", str(out)]) == 0
+    assert sorted(calls) == [("spin", "spin.png", 8), ("stand", "stand.png", 8),
+                             ("stand.to.spin", "stand.to.spin.png", 8)]
+    assert (out / "stand.png").exists()

@@ -1,7 +1,6 @@
 """`sequence moves [--library DIR] [--sheet DIR]`: list the library; write contact sheets."""
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
 
@@ -69,11 +68,14 @@ def moves(library_dir: Path | None, sheet_dir: Path | None) -> None:
         console.print(t)
     if sheet_dir is None:
         return
-    if importlib.util.find_spec("sequencer.authoring") is None or \
-            importlib.util.find_spec("sequencer.authoring.sheet") is None:
+    try:
+        # the stick-figure sheet (matplotlib) until the renderer replaces it
+        from ..authoring.sheet import contact_sheet
+    except ModuleNotFoundError as e:
+        if e.name not in ("sequencer.authoring", "sequencer.authoring.sheet"):
+            raise
         raise click.ClickException("contact sheets need sequencer.authoring.sheet "
-                                   "(contact_sheet), which is not installed yet")
-    from ..authoring.sheet import contact_sheet
+                                   "(contact_sheet), which is not there yet") from None
     from ..lint import load_available_clips
 
     clips = load_available_clips(library)
