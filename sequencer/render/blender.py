@@ -1,0 +1,487 @@
+"""Render a timeline through Blender (Cycles, Workbench, EEVEE) and export it as a .blend.
+
+This is the parent-process side: it never imports bpy. bpy is not thread-safe and
+bundles its own libraries (OpenEXR among them) that can clash with ours, so every job
+runs in a child process (``sequencer/render/bpy_worker.py``, see its docstring for the
+axis and rotation conversion). The parent
+
+1. describes the scene as plain data from the same GL-free modules the pyrender path
+   uses: the camera path (``camera.camera_path``), the character's parts and palette
+   (``scene_spec.CHARACTER_PARTS`` through ``build_character.part_mesh``), the stage mat
+   and its lights (``scene_spec.STAGE``, ``stage_bounds`` and the pyrender scene's
+   vertex-coloured floor mesh), and the segment markers from the plan;
+2. writes it to a temporary folder as ``job.json`` + ``job.npz`` and runs
+   ``sys.executable bpy_worker.py job.json``, reading per-frame progress lines from
+   the child into a rich progress bar (quiet when stderr is not a terminal);
+3. turns the child's frames into the requested output:
+
+   * ``png``: the child renders RGBA with a transparent film; the parent composites it
+     over the pyrender path's background gradient (``scene.background_gradient``), so
+     both engines show the same backdrop.
+   * ``mp4``: the same composited frames, encoded in this process as H.264 yuv420p,
+     CRF 18, bt709 tags, +faststart (imageio-ffmpeg), as each frame arrives.
+   * ``exr``: Blender's own OpenEXR output (half float RGBA, ZIP), scene-linear with the
+     film's alpha and no backdrop, for compositing; moved into place as it is. (Writing
+     EXR in the child keeps Blender's OpenEXR and ours in different processes.)
+
+Safe output: every file is written under a temporary name beside its final name and
+moved into place only when complete. Ctrl-C or SIGTERM kills the child, removes the
+temporaries and raises KeyboardInterrupt (the CLI exits 130). A child that cannot start
+an OpenGL context (Workbench and EEVEE need one even in the background; Mesa's llvmpipe
+serves through EGL, with EGL_PLATFORM=surfaceless when there is no GPU) becomes a
+RenderError that says so and suggests ``--engine cycles``, which needs no GL.
+
+Frame numbers: Blender frame k is timeline frame k (frame_start 0), at the score's fps.
+"""
+from __future__ import annotations
+
+import contextlib
+import glob
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import RenderError
+
+__all__ = ["render_timeline_bpy", "export_blend", "ENGINES", "FORMATS", "build_job"]
+
+#: engine names on the command line -> Blender's identifiers (4.5)
+ENGINES = {"cycles": "CYCLES", "workbench": "BLENDER_WORKBENCH", "eevee": "BLENDER_EEVEE_NEXT"}
+FORMATS = ("mp4", "png", "exr")
+GL_ENGINES = ("workbench", "eevee")
+WORKER = Path(__file__).resolve().parent / "bpy_worker.py"
+
+# what Blender/epoxy print when no OpenGL context can be made
+_GL_FAILURE_MARKERS = ("Couldn't find current GLX or EGL context", "No OpenGL vendor",
+                       "EGL Error", "Failed to create GPU context", "GPU context",
+                       "epoxy_get_proc_address", "Unable to initialize GPU")
+
+
+# ------------------------------------------------------------------ scene description
+
+def _character_mesh(skeleton, parts=None):
+    """The dancer's rigid parts merged into one mesh in the rest pose (Y-up).
+
+    returns verts (V, 3), faces (T, 3), vert_joint (V,) int, face_material (T,) int,
+            vert_colour (V, 3) linear, materials [{"name", "rgb" linear}]
+    """
+    from .build_character import part_mesh
+    from .scene_spec import CHARACTER_PARTS, PALETTE, hex_to_srgb, srgb_to_linear
+
+    parts = CHARACTER_PARTS if parts is None else parts
+    restp = skeleton.rest_positions()
+    rest = {n: restp[i] for i, n in enumerate(skeleton.names)}
+    mat_names: list[str] = []
+    V, T, VJ, FM, VC = [], [], [], [], []
+    nv = 0
+    for part in parts:
+        if part.joint not in rest:
+            continue
+        m = part_mesh(part, rest)
+        if part.colour not in mat_names:
+            mat_names.append(part.colour)
+        mi = mat_names.index(part.colour)
+        lin = srgb_to_linear(hex_to_srgb(PALETTE[part.colour]))
+        V.append(np.asarray(m.vertices, dtype=np.float64))
+        T.append(np.asarray(m.faces, dtype=np.int64) + nv)
+        VJ.append(np.full(len(m.vertices), skeleton.index(part.joint), dtype=np.int64))
+        FM.append(np.full(len(m.faces), mi, dtype=np.int64))
+        VC.append(np.tile(lin, (len(m.vertices), 1)))
+        nv += len(m.vertices)
+    materials = [{"name": n, "rgb": srgb_to_linear(hex_to_srgb(PALETTE[n])).tolist(), "roughness": 0.62}
+                 for n in mat_names]
+    if not V:
+        z3 = np.zeros((0, 3))
+        return z3, np.zeros((0, 3), np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), z3, []
+    return (np.concatenate(V), np.concatenate(T), np.concatenate(VJ), np.concatenate(FM),
+            np.concatenate(VC), materials)
+
+
+def _stage(positions):
+    """(centre_x, centre_z, half) of the mat and its mesh (verts, faces, linear colours)."""
+    from .scene import _trimesh_floor  # GL-free: the module imports pyrender lazily
+    from .scene_spec import STAGE, stage_bounds
+
+    cx, cz, half = stage_bounds(np.asarray(positions)[..., [0, 2]].reshape(-1, 2), STAGE)
+    floor = _trimesh_floor(cx, cz, half, STAGE)
+    vcol = np.asarray(floor.visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0
+    return (cx, cz, half), np.asarray(floor.vertices, float), np.asarray(floor.faces, np.int64), vcol
+
+
+def _markers(timeline) -> list[tuple[int, str]]:
+    """(frame, name) at every segment start: the state, or 'state (limit: X)' when a
+    limit fired there."""
+    out = []
+    try:
+        segs = timeline.plan.get("segments", [])
+    except (ValueError, AttributeError):
+        segs = []
+    for seg in segs:
+        s0 = int(seg.get("start_frame", 0))
+        if s0 < 0 or s0 >= timeline.num_frames:
+            continue
+        name = str(seg.get("state") or seg.get("clip") or "segment")
+        limit = seg.get("limit")
+        if limit:
+            name = f"{name} (limit: {limit})"
+        out.append((s0, name))
+    return out
+
+
+def build_job(timeline, *, mode: str, size=(1280, 720), camera: str = "follow",
+              engine: str = "cycles", samples: int = 16, denoise: bool = True,
+              fmt: str = "png", frames=(0, None), character: bool = True) -> tuple[dict, dict]:
+    """The worker's job (JSON-able dict) and its arrays (dict for np.savez), GL-free."""
+    from .camera import camera_path
+    from .scene_spec import STAGE, hex_to_srgb, srgb_to_linear
+
+    sk = timeline.skeleton
+    w, h = int(size[0]), int(size[1])
+    pos = np.asarray(timeline.positions, dtype=np.float64)
+    try:
+        cam = camera_path(camera, pos, timeline.fps, w / h)
+    except ValueError as e:
+        raise RenderError(str(e)) from None
+    (cx, cz, half), fv, ff, fc = _stage(pos)
+    if character:
+        cv, cf, cvj, cfm, cvc, mats = _character_mesh(sk)
+    else:
+        cv, cf, cvj, cfm, cvc, mats = (np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64),
+                                       np.zeros(0, np.int64), np.zeros((0, 3)), [])
+    lin = lambda hx: srgb_to_linear(hex_to_srgb(hx)).tolist()  # noqa: E731
+    lights = [{"name": L.name, "direction": list(L.direction), "rgb": lin(L.colour),
+               "strength": float(L.intensity), "shadows": bool(L.shadows)} for L in STAGE.lights]
+    job = {
+        "mode": mode, "engine": ENGINES[engine], "samples": int(samples), "denoise": bool(denoise),
+        "fmt": fmt, "frames": [int(frames[0]), int(frames[1] if frames[1] is not None else timeline.num_frames)],
+        "size": [w, h], "fps": int(timeline.fps), "joint_names": list(sk.names),
+        "yfov": float(cam.yfov), "znear": float(cam.znear), "zfar": float(cam.zfar),
+        "lights": lights, "ambient_rgb": lin(STAGE.ambient), "bg_top_rgb": lin(STAGE.bg_top),
+        "bg_bottom_rgb": lin(STAGE.bg_bottom), "stage_centre": [cx, 0.0, cz], "stage_half": half,
+        "materials": mats, "character": bool(character), "markers": _markers(timeline),
+        "parent_pid": os.getpid(),
+    }
+    arrays = {
+        "rest_positions": sk.rest_positions(), "parents": np.asarray(sk.parents, np.int64),
+        "rotations": np.asarray(timeline.rotations, np.float64),
+        "root_translation": np.asarray(timeline.root_translation, np.float64),
+        "cam_poses": cam.poses, "char_verts": cv, "char_faces": cf, "char_vjoint": cvj,
+        "char_fmat": cfm, "char_vcol": cvc, "floor_verts": fv, "floor_faces": ff, "floor_vcol": fc,
+    }
+    return job, arrays
+
+
+# ------------------------------------------------------------------ the child process
+
+def _have_gpu() -> bool:
+    return bool(glob.glob("/dev/nvidia[0-9]*") or glob.glob("/dev/dri/renderD*"))
+
+
+def _child_env() -> dict:
+    env = dict(os.environ)
+    if not _have_gpu():
+        env.setdefault("EGL_PLATFORM", "surfaceless")
+    return env
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """Inside: SIGTERM raises KeyboardInterrupt in the main thread (as Ctrl-C does)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)   # the child leads its own session
+    except (ProcessLookupError, PermissionError):
+        proc.kill()
+    with contextlib.suppress(Exception):
+        proc.wait(timeout=10)
+
+
+def _run_worker(job: dict, arrays: dict, tmpdir: Path, on_frame=None, label: str = "bpy") -> None:
+    """Run one job in a child; on_frame(blender_frame, done, total, path) per frame."""
+    job_path = tmpdir / "job.json"
+    np.savez(tmpdir / "job.npz", **arrays)
+    job_path.write_text(json.dumps(job), encoding="utf-8")
+    tail: deque[str] = deque(maxlen=80)
+    error = None
+    # a new session: a terminal's Ctrl-C reaches only us, and we kill the child ourselves
+    proc = subprocess.Popen([sys.executable, str(WORKER), str(job_path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=_child_env(),
+                            text=True, errors="replace", bufsize=1, start_new_session=True)
+    try:
+        for line in proc.stdout:
+            line = line.rstrip("\n")
+            if line.startswith("@@SEQ "):
+                words = line.split(" ", 5)
+                if words[1] == "frame" and on_frame is not None:
+                    on_frame(int(words[2]), int(words[3]), int(words[4]), words[5] if len(words) > 5 else "")
+                elif words[1] == "error":
+                    error = line.split(" ", 2)[2] if len(words) > 2 else "unknown error"
+                elif words[1] == "warning":
+                    print("warning: " + line.split(" ", 2)[2], file=sys.stderr)
+            else:
+                tail.append(line)
+        rc = proc.wait()
+    except BaseException:
+        _kill(proc)
+        raise
+    finally:
+        if proc.stdout:
+            proc.stdout.close()
+    if rc == 0 and error is None:
+        return
+    log = "\n".join(tail)
+    eng = job.get("engine", "")
+    if eng in ("BLENDER_WORKBENCH", "BLENDER_EEVEE_NEXT") and (
+            rc < 0 or any(m in log for m in _GL_FAILURE_MARKERS)):
+        name = "workbench" if eng == "BLENDER_WORKBENCH" else "eevee"
+        first = next((ln for ln in tail if any(m in ln for m in _GL_FAILURE_MARKERS)), "")
+        raise RenderError(
+            f"bpy could not start an OpenGL (EGL) context for the {name} engine"
+            + (f" ({first.strip()})" if first else f" (the Blender process exited with {rc})")
+            + ".\n  Use `--engine cycles`, which renders on the CPU without OpenGL, or install "
+              "the EGL stack (./scripts/ensure-egl.sh); EGL_PLATFORM="
+            + repr(_child_env().get("EGL_PLATFORM", "")))
+    last = "\n".join(list(tail)[-15:])
+    raise RenderError(f"{label} failed in Blender (exit {rc}): {error or 'see the log below'}\n{last}")
+
+
+# ------------------------------------------------------------------ outputs
+
+def _tmp_beside(path: Path, suffix: str = "") -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name + ".", suffix=".part" + suffix)
+    os.close(fd)
+    return Path(tmp)
+
+
+def _composite(png_path: str, bg: np.ndarray | None) -> np.ndarray:
+    """A straight-alpha RGBA PNG from Blender over the backdrop -> (H, W, 3) uint8 sRGB."""
+    from PIL import Image
+
+    with Image.open(png_path) as im:
+        rgba = np.asarray(im.convert("RGBA"), dtype=np.float64)
+    if bg is None:
+        return rgba[..., :3].astype(np.uint8)
+    a = rgba[..., 3:4] / 255.0
+    out = rgba[..., :3] * a + bg.astype(np.float64) * (1.0 - a)
+    return np.clip(np.round(out), 0, 255).astype(np.uint8)
+
+
+def _frame_path(out_path: Path, frame: int, single: bool) -> Path:
+    """A still writes out_path; a sequence writes <stem>_<frame:05d><suffix> beside it."""
+    if single:
+        return out_path
+    return out_path.with_name(f"{out_path.stem}_{frame:05d}{out_path.suffix}")
+
+
+class _Mp4Writer:
+    """H.264 yuv420p, CRF 18, bt709 tags, +faststart, into a temporary file."""
+
+    def __init__(self, path: Path, size, fps: int):
+        try:
+            from .writers import open_mp4_writer  # the pyrender path's encoder, when it has one
+            self._w = open_mp4_writer(path, size, fps)
+            self._mode = "project"
+            return
+        except (ImportError, AttributeError, TypeError):
+            pass
+        import imageio_ffmpeg
+
+        self._mode = "imageio"
+        self._gen = imageio_ffmpeg.write_frames(
+            str(path), (int(size[0]), int(size[1])), fps=fps, codec="libx264", pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p", macro_block_size=1, quality=None, ffmpeg_log_level="error",
+            output_params=["-crf", "18", "-preset", "medium", "-movflags", "+faststart",
+                           "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709",
+                           "-color_range", "tv", "-f", "mp4"])
+        self._gen.send(None)
+
+    def write(self, rgb: np.ndarray) -> None:
+        if self._mode == "project":
+            self._w.write(rgb)
+        else:
+            self._gen.send(np.ascontiguousarray(rgb))
+
+    def close(self) -> None:
+        if self._mode == "project":
+            self._w.close()
+        else:
+            self._gen.close()
+
+
+def _progress(enabled: bool, total: int, label: str):
+    if not enabled or not sys.stderr.isatty():
+        return contextlib.nullcontext(None)
+    from rich.console import Console
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeRemainingColumn)
+
+    return Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                    console=Console(stderr=True), transient=True)
+
+
+def _check_args(timeline, fmt, size, frames, camera, engine, samples, still):
+    if engine not in ENGINES:
+        raise RenderError(f"unknown engine {engine!r} (choose from {', '.join(ENGINES)})")
+    if fmt not in FORMATS:
+        raise RenderError(f"unknown format {fmt!r} (choose from {', '.join(FORMATS)})")
+    w, h = int(size[0]), int(size[1])
+    if w < 2 or h < 2 or w > 16384 or h > 16384:
+        raise RenderError(f"bad image size {w}x{h}")
+    if fmt == "mp4" and (w % 2 or h % 2):
+        raise RenderError(f"MP4 (yuv420p) needs an even width and height, not {w}x{h}")
+    if int(samples) < 1:
+        raise RenderError("--samples must be at least 1")
+    F = timeline.num_frames
+    if F == 0:
+        raise RenderError("the timeline has no frames")
+    if still is not None:
+        k = int(still)
+        if not 0 <= k < F:
+            raise RenderError(f"still frame {k} is outside the timeline [0, {F})")
+        return k, k + 1
+    a, b = (0, F) if frames is None else (int(frames[0]), int(frames[1]))
+    if not (0 <= a < b <= F):
+        raise RenderError(f"frame range [{a}, {b}) is outside the timeline [0, {F})")
+    return a, b
+
+
+def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), frames=None,
+                        camera: str = "follow", engine: str = "cycles", samples: int = 16,
+                        denoise: bool = True, progress: bool = True, still: int | None = None,
+                        character: bool = True) -> list[Path]:
+    """Render a timeline through Blender and return the files written.
+
+    timeline  : sequencer.timeline.Timeline
+    out_path  : the output file. mp4: one video. png/exr: one image for a still or a
+                one-frame range; otherwise one image per frame, <stem>_<frame:05d><suffix>
+    fmt       : "mp4" | "png" | "exr" (see the module docstring for what each holds)
+    size      : (width, height) pixels
+    frames    : None (all) or a half-open range (a, b) of timeline frames
+    camera    : a camera path kind of sequencer.render.camera ("follow", "orbit", ...)
+    engine    : "cycles" (CPU, no GL) | "workbench" | "eevee" (both need EGL)
+    samples   : Cycles/EEVEE samples per pixel; Workbench uses 8x AA from 8 up, else 5x
+    denoise   : Cycles only: OpenImageDenoise after sampling
+    progress  : a progress bar on stderr when it is a terminal
+    still     : a frame index: render that one frame (overrides frames)
+    character : False renders the empty stage (tests compare the two)
+
+    Raises RenderError (bad arguments, Blender failed, no GL for workbench/eevee) and
+    KeyboardInterrupt on Ctrl-C/SIGTERM, with no partial file left under a final name.
+    """
+    out_path = Path(out_path)
+    a, b = _check_args(timeline, fmt, size, frames, camera, engine, samples, still)
+    single = (b - a) == 1 and fmt != "mp4"
+    w, h = int(size[0]), int(size[1])
+    job, arrays = build_job(timeline, mode="render", size=(w, h), camera=camera, engine=engine,
+                            samples=samples, denoise=denoise, fmt="exr" if fmt == "exr" else "png",
+                            frames=(a, b), character=character)
+    bg = None
+    if fmt in ("png", "mp4"):
+        from .scene import background_gradient
+        bg = background_gradient(w, h)
+    written: list[Path] = []
+    temps: list[Path] = []
+    with contextlib.ExitStack() as stack:
+        tmpdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="sequencer-bpy-")))
+        job["out_dir"] = str(tmpdir / "frames")
+        (tmpdir / "frames").mkdir()
+        stack.enter_context(_sigterm_as_interrupt())
+        bar = stack.enter_context(_progress(progress, b - a, f"{engine} {w}x{h}"))
+        task = bar.add_task("render", total=b - a) if bar is not None else None
+        mp4 = None
+        try:
+            if fmt == "mp4":
+                tmp = _tmp_beside(out_path, ".mp4")
+                temps.append(tmp)
+                mp4 = _Mp4Writer(tmp, (w, h), timeline.fps)
+
+            def on_frame(frame, done, total, path):
+                if fmt == "mp4":
+                    mp4.write(_composite(path, bg))
+                    os.unlink(path)
+                else:
+                    final = _frame_path(out_path, frame, single)
+                    t = _tmp_beside(final, final.suffix)
+                    temps.append(t)
+                    if fmt == "png":
+                        from PIL import Image
+                        Image.fromarray(_composite(path, bg)).save(t, format="PNG")
+                    else:
+                        os.replace(path, t)
+                    os.replace(t, final)
+                    temps.remove(t)
+                    written.append(final)
+                if bar is not None:
+                    bar.update(task, completed=done)
+
+            _run_worker(job, arrays, tmpdir, on_frame, label=f"rendering with {engine}")
+            if mp4 is not None:
+                mp4.close()
+                mp4 = None
+                os.replace(temps[0], out_path)
+                temps.pop(0)
+                written.append(out_path)
+        finally:
+            if mp4 is not None:
+                with contextlib.suppress(Exception):
+                    mp4.close()
+            for t in temps:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(t)
+    if fmt != "mp4" and len(written) != b - a:
+        raise RenderError(f"Blender wrote {len(written)} of {b - a} frames")
+    return written
+
+
+def export_blend(timeline, path, size=(1280, 720), camera: str = "follow", samples: int = 64) -> None:
+    """Write the choreography as a Blender 4.5 scene, atomically.
+
+    The .blend holds the armature "dancer" (one bone per skeleton joint) with the skinned
+    mesh "dancer_body" (rigid parts, each vertex 100 % on its bone), the baked animation
+    as one action "choreography" (frame k = timeline frame k, at the score's fps), the
+    camera path (action "camera_path"), the three sun lights, the stage mat, a world
+    (ambient light; the camera sees the backdrop gradient), a marker at every segment
+    start named for the state (or 'state (limit: X)'), and Cycles set up (CPU, samples,
+    denoising, Standard view transform).
+    """
+    path = Path(path)
+    if timeline.num_frames == 0:
+        raise RenderError("the timeline has no frames")
+    job, arrays = build_job(timeline, mode="blend", size=size, camera=camera, engine="cycles",
+                            samples=samples, denoise=True)
+    tmp = _tmp_beside(path, ".blend")
+    os.unlink(tmp)  # Blender would keep the empty placeholder as a .blend1 backup
+    try:
+        job["blend_path"] = str(tmp)
+        with tempfile.TemporaryDirectory(prefix="sequencer-bpy-") as td, _sigterm_as_interrupt():
+            _run_worker(job, arrays, Path(td), label="writing the .blend")
+        os.replace(tmp, path)
+    finally:
+        for t in (tmp, Path(str(tmp) + "1")):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(t)
