@@ -277,6 +277,21 @@ def find_route(g: Graph, src: str, phase: float, dst: str, src_rate: float, dst_
     the module docstring. None when ``dst`` cannot be reached.
     """
     sg, dg = g.group_of.get(src), g.group_of.get(dst)
+    if sg is not None and sg == dg:
+        # inside a group, the group's own edges; only when they cannot do it (a one-shot
+        # variant requested again, or variants the group does not join) the top level
+        # takes the dancer out of the group and back in
+        r = _dijkstra(g, src, phase, dst, src_rate, dst_rate, first_edge,
+                      lambda e: g.allowed(e, sg, dg))
+        if r is not None:
+            return r
+        return _dijkstra(g, src, phase, dst, src_rate, dst_rate, first_edge, lambda e: True)
+    return _dijkstra(g, src, phase, dst, src_rate, dst_rate, first_edge,
+                     lambda e: g.allowed(e, sg, dg))
+
+
+def _dijkstra(g: Graph, src: str, phase: float, dst: str, src_rate: float, dst_rate: float,
+              first_edge: Edge | None, ok) -> Route | None:
     cnt = itertools.count()
     heap: list = [(0, 0, (src,), next(cnt), src, float(phase), True, (), ())]
     settled: set = set()
@@ -293,7 +308,7 @@ def find_route(g: Graph, src: str, phase: float, dst: str, src_rate: float, dst_
         for e in g.edges_from.get(state, ()):
             if is_src and first_edge is not None and e != first_edge:
                 continue
-            if g.states[e.dst].from_any or not g.allowed(e, sg, dg):
+            if g.states[e.dst].from_any or not ok(e):
                 continue
             x = _exit_from(st, e.exit_frames, ph)
             if x is None:
