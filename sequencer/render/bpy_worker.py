@@ -396,6 +396,8 @@ def configure_engine(bpy, scene, job: dict) -> None:
         sh.color_type = "VERTEX"     # the linear 'Col' attribute on the dancer and the stage
         sh.show_shadows = True
         sh.show_cavity = False
+        sh.use_world_space_lighting = True   # light from above, not from the viewer
+        scene.display.shadow_focus = 0.2
         scene.display.render_aa = "8" if int(job.get("samples", 8)) >= 8 else "5"
         key = next((L for L in job["lights"] if L["shadows"]), None)
         if key is not None:

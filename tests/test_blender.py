@@ -1,0 +1,198 @@
+"""The bpy renderer and .blend export: a tiny Cycles render, a .blend round trip, and
+the parent's error and interrupt handling (with a fake worker, no bpy needed)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sequencer import quat as Q
+from sequencer.errors import RenderError
+from sequencer.kinematics import forward_kinematics
+from sequencer.skeleton import load_skeleton
+from sequencer.timeline import Timeline
+
+REPO = Path(__file__).resolve().parent.parent
+
+# Blender is Z-up: blender (X, Y, Z) = (x, -z, y), see sequencer/render/bpy_worker.py
+AXIS = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def small_timeline(F: int = 12, fps: int = 24, limit: str | None = None) -> Timeline:
+    """F frames: the root travels 0.5 m along +X and turns 90 degrees, the left arm
+    swings down, the right knee and the spine bend."""
+    sk = load_skeleton()
+    u = np.linspace(0.0, 1.0, F)
+    rot = np.tile(Q.identity(), (F, sk.num_joints, 1))
+    rot[:, sk.index("spine_1_base")] = Q.from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.5 * np.pi * u)
+    rot[:, sk.index("shoulder_l")] = Q.from_axis_angle(np.array([0.0, 0.0, 1.0]), -1.2 * u)
+    rot[:, sk.index("elbow_l")] = Q.from_axis_angle(np.array([0.0, 1.0, 0.0]), -1.5 * u)
+    rot[:, sk.index("knee_r")] = Q.from_axis_angle(np.array([1.0, 0.0, 0.0]), 1.2 * u)
+    rot[:, sk.index("spine_3")] = Q.from_axis_angle(np.array([1.0, 0.0, 0.0]), 0.3 * u)
+    root = np.zeros((F, 3))
+    root[:, 0] = 0.5 * u
+    root[:, 1] = 0.95 - 0.1 * u
+    pos, _ = forward_kinematics(sk, rot, root)
+    half = F // 2
+    plan = {"segments": [
+        {"state": "toprock", "clip": "toprock", "kind": "loop", "start_frame": 0, "end_frame": half},
+        {"state": "bail", "clip": "bail", "kind": "one_shot", "start_frame": half, "end_frame": F,
+         "limit": limit},
+    ]}
+    seg = (np.arange(F) >= half).astype(np.int32)
+    return Timeline(fps=fps, skeleton=sk, rotations=rot.astype(np.float32),
+                    root_translation=root.astype(np.float32), positions=pos.astype(np.float32),
+                    segment=seg, plan_json=json.dumps(plan))
+
+
+# ------------------------------------------------------------------ with bpy
+
+@pytest.mark.bpy
+def test_tiny_cycles_render_has_its_size_and_shows_the_dancer(tmp_path):
+    pytest.importorskip("bpy")
+    from PIL import Image
+    from sequencer.render.blender import render_timeline_bpy
+
+    tl = small_timeline()
+    kw = dict(fmt="png", size=(64, 36), still=6, engine="cycles", samples=4, denoise=False,
+              progress=False)
+    dancer = render_timeline_bpy(tl, tmp_path / "dancer.png", **kw)
+    empty = render_timeline_bpy(tl, tmp_path / "empty.png", character=False, **kw)
+    assert dancer == [tmp_path / "dancer.png"] and empty == [tmp_path / "empty.png"]
+    a = np.asarray(Image.open(dancer[0]).convert("RGB"), dtype=np.float64)
+    b = np.asarray(Image.open(empty[0]).convert("RGB"), dtype=np.float64)
+    assert a.shape == b.shape == (36, 64, 3)
+    # the same seed renders the empty floor identically; the dancer changes ~5 % of it
+    diff = np.abs(a - b)
+    assert diff.mean() > 1.0
+    changed = diff.max(axis=-1) > 30
+    assert 20 < changed.sum() < 0.5 * changed.size        # a figure, not a different picture
+    assert not list(tmp_path.glob(".*.part*"))
+
+
+@pytest.mark.bpy
+def test_blend_round_trip_keeps_frame_range_markers_and_joint_positions(tmp_path):
+    pytest.importorskip("bpy")
+    from sequencer.render.blender import export_blend
+
+    tl = small_timeline(limit="max_spins")
+    out = tmp_path / "choreo.blend"
+    export_blend(tl, out)
+    assert out.exists() and not list(tmp_path.glob(".*.part*"))
+    joint, frames = "wrist_l", [0, 5, 11]
+    script = textwrap.dedent("""
+        import json, sys
+        import bpy
+        bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+        sc = bpy.context.scene
+        arm = bpy.data.objects["dancer"]
+        out = {"range": [sc.frame_start, sc.frame_end], "fps": sc.render.fps / sc.render.fps_base,
+               "action": arm.animation_data.action.name,
+               "markers": sorted([m.frame, m.name] for m in sc.timeline_markers),
+               "skinned": [m.type for m in bpy.data.objects["dancer_body"].modifiers],
+               "camera": sc.camera.name, "view": sc.view_settings.view_transform, "pos": []}
+        for f in json.loads(sys.argv[3]):
+            sc.frame_set(f)
+            out["pos"].append(list(arm.matrix_world @ arm.pose.bones[sys.argv[2]].head))
+        print("RESULT " + json.dumps(out))
+    """)
+    r = subprocess.run([sys.executable, "-c", script, str(out), joint, json.dumps(frames)],
+                       capture_output=True, text=True, timeout=120)
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert r.returncode == 0 and line, r.stdout[-2000:] + r.stderr[-2000:]
+    got = json.loads(line[0][len("RESULT "):])
+    assert got["range"] == [0, tl.num_frames - 1]
+    assert got["fps"] == tl.fps
+    assert got["action"] == "choreography"
+    assert got["markers"] == [[0, "toprock"], [6, "bail (limit: max_spins)"]]
+    assert got["skinned"] == ["ARMATURE"]
+    assert got["camera"] == "camera" and got["view"] == "Standard"
+    pos_y_up = np.asarray(got["pos"]) @ AXIS          # back to Y-up: AXIS^T applied to rows
+    want = tl.positions[frames, tl.skeleton.index(joint)]
+    np.testing.assert_allclose(pos_y_up, want, atol=1e-3)
+
+
+# ------------------------------------------------------------------ parent side, no bpy
+
+def test_bad_arguments_are_render_errors(tmp_path):
+    from sequencer.render.blender import render_timeline_bpy
+
+    tl = small_timeline()
+    for kw in ({"engine": "povray"}, {"fmt": "gif"}, {"size": (63, 36)}, {"frames": (5, 50)},
+               {"still": 12}, {"samples": 0}):
+        with pytest.raises(RenderError):
+            render_timeline_bpy(tl, tmp_path / "x.mp4", progress=False, **kw)
+
+
+FAKE_GL_FAILURE = """
+import sys
+print("EGL Error (0x300C): EGL_BAD_PARAMETER: One or more argument values are invalid.", flush=True)
+print("python: dispatch_common.c:872: epoxy_get_proc_address: Assertion `0 && \\"Couldn't find current GLX or EGL context.\\"' failed.", flush=True)
+import os, signal; os.kill(os.getpid(), signal.SIGABRT)
+"""
+
+
+def test_no_gl_context_says_so_and_suggests_cycles(tmp_path, monkeypatch):
+    from sequencer.render import blender
+
+    fake = tmp_path / "fake_worker.py"
+    fake.write_text(FAKE_GL_FAILURE)
+    monkeypatch.setattr(blender, "WORKER", fake)
+    with pytest.raises(RenderError) as e:
+        blender.render_timeline_bpy(small_timeline(), tmp_path / "o.png", fmt="png", size=(64, 36),
+                                    still=0, engine="workbench", progress=False)
+    msg = str(e.value)
+    assert "OpenGL" in msg and "--engine cycles" in msg
+    assert not (tmp_path / "o.png").exists()
+
+
+FAKE_SLOW = """
+import json, sys, time, os
+job = json.load(open(sys.argv[1]))
+open(os.environ["FAKE_PID_FILE"], "w").write(str(os.getpid()))
+time.sleep(60)
+"""
+
+DRIVER = """
+import sys
+sys.path.insert(0, {repo!r})
+from pathlib import Path
+from sequencer.render import blender
+sys.path.insert(0, {tests!r})
+from test_blender import small_timeline
+blender.WORKER = Path({fake!r})
+try:
+    blender.render_timeline_bpy(small_timeline(), {out!r}, fmt="mp4", size=(64, 36), progress=False)
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+def test_sigterm_kills_the_child_and_leaves_no_file(tmp_path):
+    fake = tmp_path / "fake_worker.py"
+    fake.write_text(FAKE_SLOW)
+    out = tmp_path / "out.mp4"
+    pid_file = tmp_path / "child.pid"
+    driver = DRIVER.format(repo=str(REPO), tests=str(Path(__file__).parent), fake=str(fake), out=str(out))
+    env = dict(os.environ, FAKE_PID_FILE=str(pid_file))
+    p = subprocess.Popen([sys.executable, "-c", driver], env=env, cwd=tmp_path)
+    deadline = time.monotonic() + 60
+    while not pid_file.exists() or not pid_file.read_text():
+        assert time.monotonic() < deadline and p.poll() is None, "the fake worker never started"
+        time.sleep(0.05)
+    child = int(pid_file.read_text())
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=30) == 130
+    time.sleep(0.2)
+    with pytest.raises(ProcessLookupError):
+        os.kill(child, 0)
+    assert [x.name for x in tmp_path.iterdir()
+            if x.name not in ("fake_worker.py", "child.pid")] == []
