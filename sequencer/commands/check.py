@@ -11,29 +11,25 @@ from ..errors import Diagnostic, LimitError, SequencerError
 __all__ = ["check", "plan_for_score"]
 
 
-def plan_for_score(path: str, react: bool = False):
+def plan_for_score(path: str, react: bool = False, library_dirs=()):
     """(score, library, plan) for a score file: parse, then resolve (sequencer.fsm)."""
-    from ..fsm import resolve
-    from ..library import load_library
-    try:
-        from ..score import load_score
-    except ModuleNotFoundError as e:  # the parser lands separately
-        raise SequencerError(f"the score parser is not available ({e})") from None
-    library = load_library()
-    score = load_score(path, library_names=library.requestable_names,
-                       group_defaults=library.group_defaults, one_shots=library.one_shots,
-                       max_speeds=library.max_speeds)
-    return score, library, resolve(score, library, react=react)
+    from ..pipeline import library_for, plan_for, score_for
+    library = library_for(library_dirs)
+    score = score_for(path, library)
+    return score, library, plan_for(score, library, react=react)
 
 
-def bake_check_warnings(score, library, plan) -> list:
-    """HOOK (bake checks): the baker's timeline checks add their warnings here.
+def bake_check_warnings(score, library, plan, library_dirs=()) -> list:
+    """The baker's timeline checks (sequencer.bakecheck) as plan warnings.
 
-    Returns a list of PlanWarning-like objects (``message``, ``line``). The bake stage
-    (sequencer.bake / sequencer.bakecheck) fills this in; ``--strict`` turns them, like
-    the plan's own warnings, into an error.
+    The plan is baked with the library's clips and every issue becomes a PlanWarning
+    (``--strict`` turns them, like the plan's own warnings, into an error).
     """
-    return []
+    from ..bakecheck import check_timeline
+    from ..pipeline import timeline_for_plan
+    from ..plan import PlanWarning
+    tl = timeline_for_plan(plan, library, library_dirs)
+    return [PlanWarning(f"bake check: {i.message}", None) for i in check_timeline(tl)]
 
 
 def _table(plan, score_warnings) -> None:
@@ -63,11 +59,14 @@ def _table(plan, score_warnings) -> None:
               help="Notice each request at its time and take the next exit point (the seed's "
                    "behaviour), instead of arriving on time.")
 @click.option("--strict", is_flag=True, help="Treat warnings (lateness, limits, bake checks) as errors.")
-def check(score, as_json, react, strict):
-    """Parse SCORE and resolve it into a plan of clip segments."""
-    sc, library, plan = plan_for_score(score, react=react)
+@click.option("--no-bake", is_flag=True, help="Stop after the plan: skip baking and its timeline checks.")
+@click.option("--library", "library_dirs", multiple=True, type=click.Path(file_okay=False),
+              help="a user library folder to add (repeatable)")
+def check(score, as_json, react, strict, no_bake, library_dirs):
+    """Parse SCORE and resolve it into a plan of clip segments; bake it and check the timeline."""
+    sc, library, plan = plan_for_score(score, react=react, library_dirs=library_dirs)
     score_warnings = list(getattr(sc, "warnings", []) or [])
-    extra = bake_check_warnings(sc, library, plan)  # HOOK: bake checks (see above)
+    extra = [] if no_bake else bake_check_warnings(sc, library, plan, library_dirs)
     if extra:
         from dataclasses import replace
         plan = replace(plan, warnings=tuple(plan.warnings) + tuple(extra))
