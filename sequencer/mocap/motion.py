@@ -1,0 +1,308 @@
+"""Loops, blend points and automatic bridges for mocap clips (seed pipeline steps 3-5).
+
+All three compare poses after *root extraction*: each pose is moved on the floor so that
+its root sits over the origin and its heading (root -> spine_2 on the floor, the linter's
+and baker's alignment) points along +Z. The distance between two such poses is the mean
+joint distance in metres, plus ``VEL_WEIGHT`` x the mean joint velocity difference in
+metres per frame, so poses match in motion as well as in shape (motion-graph style).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import quat as Q
+from ..clip import Clip
+from ..errors import AssetError
+from ..kinematics import align_on_floor, apply_floor_transform, forward_kinematics, floor_heading
+from .ik import apply_two_bone_ik
+from .retarget import CONTACT_EFFECTORS
+
+__all__ = ["LoopResult", "BlendPoint", "pose_features", "find_loop", "blend_points",
+           "build_bridge", "IK_CHAINS", "VEL_WEIGHT"]
+
+VEL_WEIGHT = 2.0
+#: effector -> (a, b, c) two-bone chain whose end c is held (the effector follows c rigidly)
+IK_CHAINS = {
+    "foot_l": ("pelvis_l", "knee_l", "ankle_l"),
+    "foot_r": ("pelvis_r", "knee_r", "ankle_r"),
+    "palm_l": ("shoulder_l", "elbow_l", "wrist_l"),
+    "palm_r": ("shoulder_r", "elbow_r", "wrist_r"),
+}
+
+
+def _spine(skeleton) -> int:
+    return skeleton.index("spine_2") if "spine_2" in skeleton.names else min(1, skeleton.num_joints - 1)
+
+
+def pose_features(positions: np.ndarray, world_rot: np.ndarray, skeleton) -> np.ndarray:
+    """Root-extracted poses (F, J, 3): each frame moved so its root is over the origin and
+    its heading faces +Z (height kept)."""
+    h = floor_heading(positions, 0, _spine(skeleton), world_rot[:, 0])
+    rq = Q.yaw_quat(-h)
+    rel = positions - positions[:, :1] * np.array([1.0, 0.0, 1.0])
+    return Q.rotate(rq[:, None, :], rel)
+
+
+def _features_and_velocity(clip: Clip, skeleton):
+    pos, wrot = forward_kinematics(skeleton, clip.rotations, clip.root_translation)
+    feat = pose_features(pos, wrot, skeleton)
+    # velocity in each frame's own heading frame, central differences
+    h = floor_heading(pos, 0, _spine(skeleton), wrot[:, 0])
+    v = np.gradient(pos, axis=0) if len(pos) > 1 else np.zeros_like(pos)
+    vel = Q.rotate(Q.yaw_quat(-h)[:, None, :], v)
+    return feat, vel
+
+
+def _pair_distance(fa, va, fb, vb) -> np.ndarray:
+    """(Fa, Fb) mean joint distance + VEL_WEIGHT x mean velocity difference."""
+    d = np.linalg.norm(fa[:, None] - fb[None], axis=-1).mean(-1)
+    dv = np.linalg.norm(va[:, None] - vb[None], axis=-1).mean(-1)
+    return d + VEL_WEIGHT * dv
+
+
+# ----------------------------------------------------------------------------- loops
+@dataclass(frozen=True)
+class LoopResult:
+    """The best loop window [start, start + length) of a take.
+
+    seam_error_m      : pose+velocity distance between frame start+length and frame start
+    seam_jump_m       : largest joint jump across the seam of the finished loop clip
+    cycle_yaw_deg     : per-cycle root yaw delta, degrees about +Y
+    cycle_translation : (3,) per-cycle floor translation, metres, in the clip's frame
+    clip              : the loop clip (seam error spread over the cycle so it closes)
+    """
+    start: int
+    length: int
+    seam_error_m: float
+    seam_jump_m: float
+    cycle_yaw_deg: float
+    cycle_translation: np.ndarray
+    clip: Clip
+
+
+def find_loop(clip: Clip, skeleton, min_len: int, max_len: int, cycles: int = 1,
+              name: str | None = None) -> LoopResult:
+    """Find the window of ``min_len..max_len`` frames (times ``cycles``) whose end pose best
+    matches its start pose after root extraction, and cut it into a loop clip.
+
+    The shortest window within 1% (and 1 mm) of the best error wins, so a periodic take
+    gives its period rather than a multiple of it. The residual at the seam is spread
+    linearly over the cycle (rotations by slerp, root height by lerp) so the loop closes.
+    """
+    F = clip.num_frames
+    cycles = max(1, int(cycles))
+    lo, hi = int(min_len) * cycles, int(max_len) * cycles
+    hi = min(hi, F - 1)
+    if lo < 2 or lo > hi:
+        raise AssetError(f"clip {clip.name!r} ({F} frames) is too short for a loop of "
+                         f"{min_len}..{max_len} frames x {cycles}")
+    feat, vel = _features_and_velocity(clip, skeleton)
+    D = _pair_distance(feat, vel, feat, vel)
+    best = []
+    for L in range(lo, hi + 1):
+        diag = np.diagonal(D, offset=L)
+        s = int(np.argmin(diag))
+        best.append((float(diag[s]), L, s))
+    emin = min(b[0] for b in best)
+    err, L, s = min((b for b in best if b[0] <= emin * 1.01 + 1e-3), key=lambda b: (b[1], b[0]))
+    return _cut_loop(clip, skeleton, s, L, err, name or f"{clip.name}.loop")
+
+
+def _cut_loop(clip, skeleton, s, L, err, name) -> LoopResult:
+    rot = np.asarray(clip.rotations[s:s + L + 1], dtype=np.float64)
+    tr = np.asarray(clip.root_translation[s:s + L + 1], dtype=np.float64)
+    pos, wrot = forward_kinematics(skeleton, rot[[0, -1]], tr[[0, -1]])
+    sp = _spine(skeleton)
+    # per-cycle delta: the floor transform taking the start pose onto the end pose
+    yaw, t = align_on_floor(pos[1], pos[0], 0, sp, wrot[1, 0], wrot[0, 0])
+    rq = Q.yaw_quat(yaw)
+    ct = tr[-1] - Q.rotate(rq, tr[0])
+    ct[1] = 0.0
+    # spread the seam residual over the cycle: target end = start moved by the delta
+    u = (np.arange(L + 1) / L)[:, None]
+    want_end = rot[0].copy()
+    want_end[0] = Q.multiply(rq, rot[0, 0])
+    corr = Q.multiply(want_end, Q.inverse(rot[-1]))           # (J, 4), applied on the left
+    corr_t = Q.slerp(Q.identity(corr.shape[:-1]), corr[None], np.broadcast_to(u, (L + 1, corr.shape[0])))
+    fixed = Q.multiply(corr_t, rot)
+    tr_fixed = tr.copy()
+    tr_fixed[:, 1] += u[:, 0] * (tr[0, 1] - tr[-1, 1])
+    # root xz: the end is the start moved by the delta by construction of ct
+    loop_clip = Clip(name, Q.canonical(fixed[:L]), tr_fixed[:L], clip.fps, loop=True,
+                     cycle_yaw_deg=float(np.degrees(yaw)), cycle_translation=ct,
+                     contacts={k: v[s:s + L] for k, v in clip.contacts.items()},
+                     exit_frames=(0,))
+    p_last = loop_clip.positions(skeleton)[-1:]
+    nr, nt = loop_clip.sample(np.array([float(L)]))
+    p_next = forward_kinematics(skeleton, nr, nt)[0]
+    p_prev = forward_kinematics(skeleton, *loop_clip.sample(np.array([float(L - 1)])))[0]
+    jump = float(np.linalg.norm(p_next - p_prev, axis=-1).max())
+    del p_last
+    return LoopResult(int(s), int(L), float(err), jump, float(np.degrees(yaw)), ct, loop_clip)
+
+
+# ----------------------------------------------------------------------------- blend points
+@dataclass(frozen=True)
+class BlendPoint:
+    """A frame pair where leaving ``a`` at frame_a for ``b`` at frame_b looks least abrupt."""
+    frame_a: int
+    frame_b: int
+    distance_m: float
+
+
+def blend_points(a: Clip, b: Clip, skeleton, k: int = 5, frames_a=None, frames_b=None,
+                 min_separation: int = 3) -> list[BlendPoint]:
+    """The ``k`` best (frame_a, frame_b) pairs by pose + velocity distance after floor
+    alignment, best first. ``frames_a`` / ``frames_b`` restrict the candidates (e.g. a
+    state's exit frames); pairs closer than ``min_separation`` frames to a better one in
+    both clips are skipped, so the list shows distinct places."""
+    fa, va = _features_and_velocity(a, skeleton)
+    fb, vb = _features_and_velocity(b, skeleton)
+    ia = np.arange(a.num_frames) if frames_a is None else np.asarray(list(frames_a), dtype=np.int64)
+    ib = np.arange(b.num_frames) if frames_b is None else np.asarray(list(frames_b), dtype=np.int64)
+    ia = ia[(ia >= 0) & (ia < a.num_frames)]
+    ib = ib[(ib >= 0) & (ib < b.num_frames)]
+    if ia.size == 0 or ib.size == 0:
+        raise AssetError("blend_points: no candidate frames")
+    D = _pair_distance(fa[ia], va[ia], fb[ib], vb[ib])
+    order = np.argsort(D, axis=None, kind="stable")
+    out: list[BlendPoint] = []
+    for flat in order:
+        i, j = divmod(int(flat), D.shape[1])
+        fa_, fb_ = int(ia[i]), int(ib[j])
+        if any(abs(p.frame_a - fa_) < min_separation and abs(p.frame_b - fb_) < min_separation for p in out):
+            continue
+        out.append(BlendPoint(fa_, fb_, float(D[i, j])))
+        if len(out) >= k:
+            break
+    return out
+
+
+# ----------------------------------------------------------------------------- bridges
+def _smooth(u):
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _lift_above_floor(skeleton, rot, root):
+    """Raise the root on frames where the crossfade pushes the body surface (y - radius)
+    further below the floor than the two end poses do (lerped); the ends are untouched."""
+    p = forward_kinematics(skeleton, rot, root)[0]
+    pen = np.maximum(0.0, -(p[..., 1] - skeleton.radius).min(axis=1))
+    n = len(pen) - 1
+    u = np.arange(n + 1) / max(n, 1)
+    allowed = pen[0] * (1 - u) + pen[-1] * u
+    lift = np.maximum(0.0, pen - allowed)
+    lift[0] = lift[-1] = 0.0
+    out = root.copy()
+    out[:, 1] += lift
+    return out
+
+
+def build_bridge(a: Clip, frame_a: int, b: Clip, frame_b: int, skeleton, frames: int | None = None,
+                 name: str | None = None, plant_gap_m: float = 0.03) -> Clip:
+    """An automatic bridge clip from ``a`` at ``frame_a`` to ``b`` at ``frame_b``.
+
+    The bridge has ``frames`` + 1 samples (default: 0.5 s). Sample 0 is exactly ``a``'s pose
+    at frame_a; the last is ``b``'s pose at frame_b moved on the floor (so the baker's
+    alignment joins them). In between: ``a`` plays on from frame_a and ``b`` plays up to
+    frame_b (aligned onto ``a`` at the bridge's midpoint), crossfaded with a smoothstep
+    (slerp per joint, lerp of the root). Effectors planted at the start (in ``a``) or at the
+    end (in ``b``) are held where they were planted with two-bone IK (feet and hands), or by
+    moving the root (crown); a contact planted at both ends is held at the start point for
+    the first half and at the end point for the second, with the IK weight easing off
+    around the swap. The bridge declares the contacts it holds on the floor.
+    """
+    n = int(frames) if frames else max(2, int(round(0.5 * a.fps)))
+    fps = a.fps
+    t = np.arange(n + 1, dtype=np.float64)
+    ra, ta = a.sample(frame_a + t * (a.fps / fps))
+    tb_frames = frame_b - (n - t) * (b.fps / fps)
+    rb, tb = b.sample(tb_frames)
+    pa, wa = forward_kinematics(skeleton, ra, ta)
+    pb, wb = forward_kinematics(skeleton, rb, tb)
+    sp = _spine(skeleton)
+    m = n // 2
+    yaw, off = align_on_floor(pa[m], pb[m], 0, sp, wa[m, 0], wb[m, 0])
+    rb = rb.copy()
+    rb[:, 0], tb = apply_floor_transform(yaw, off, rb[:, 0], tb)
+    w = _smooth(t / n)
+    rot = Q.slerp(ra, rb, np.broadcast_to(w[:, None], ra.shape[:2]))
+    root = ta * (1 - w)[:, None] + tb * w[:, None]
+    rot[0], root[0] = ra[0], ta[0]
+    rot[-1], root[-1] = rb[-1], tb[-1]
+
+    pos_a0 = forward_kinematics(skeleton, ra[:1], ta[:1])[0][0]
+    pos_bn = forward_kinematics(skeleton, rb[-1:], tb[-1:])[0][0]
+    contacts: dict[str, np.ndarray] = {}
+
+    def planted(clip, frame, eff):
+        c = clip.contacts.get(eff)
+        if c is None or not len(c):
+            return False
+        return bool(c[int(frame) % len(c)] if clip.loop else c[min(max(int(frame), 0), len(c) - 1)])
+
+    holds = {}
+    for eff in CONTACT_EFFECTORS:
+        if eff not in skeleton.names:
+            continue
+        j = skeleton.index(eff)
+        sa, sb = planted(a, frame_a, eff), planted(b, frame_b, eff)
+        if not (sa or sb):
+            continue
+        target = np.zeros((n + 1, 3))
+        weight = np.zeros(n + 1)
+        mask = np.zeros(n + 1, dtype=bool)
+        if sa and sb:
+            first = t <= m
+            target[first], target[~first] = pos_a0[j], pos_bn[j]
+            # ease the IK off around the swap so the effector can travel
+            dist = np.abs(t - m) / max(m, 1)
+            weight = np.clip(dist * 3.0, 0.0, 1.0)
+            if np.linalg.norm(pos_a0[j] - pos_bn[j]) < 0.01:
+                weight[:] = 1.0
+                target[:] = pos_a0[j]
+            mask = weight >= 1.0
+        elif sa:
+            target[:] = pos_a0[j]
+            weight = np.clip(1.0 - _smooth(np.clip((t - 0.4 * n) / (0.3 * n), 0, 1)), 0, 1)
+            mask = weight >= 1.0
+        else:
+            target[:] = pos_bn[j]
+            weight = np.clip(_smooth(np.clip((t - 0.3 * n) / (0.3 * n), 0, 1)), 0, 1)
+            mask = weight >= 1.0
+        holds[eff] = (j, target, weight, mask)
+
+    root = _lift_above_floor(skeleton, rot, root)
+    # crown: move the root so the crown stays put
+    if "crown" in holds:
+        j, target, weight, mask = holds.pop("crown")
+        p, _ = forward_kinematics(skeleton, rot, root)
+        root = root + weight[:, None] * (target - p[:, j])
+        if mask.any():
+            contacts["crown"] = mask
+    for eff, (j, target, weight, mask) in holds.items():
+        chain = IK_CHAINS.get(eff)
+        if chain is None or not all(c in skeleton.names for c in chain):
+            continue
+        ia, ib, ic = skeleton.indices(chain)
+        p, wr = forward_kinematics(skeleton, rot, root)
+        # hold the chain end so that the effector lands on its target
+        goal = p[:, ic] + (target - p[:, j])
+        rot = apply_two_bone_ik(skeleton, rot, wr, p, (ia, ib, ic), goal, weight)
+        if mask.any():
+            contacts[eff] = mask
+    # keep the ends exact
+    rot[0], root[0] = ra[0], ta[0]
+    rot[-1], root[-1] = rb[-1], tb[-1]
+    root = _lift_above_floor(skeleton, rot, root)
+    p = forward_kinematics(skeleton, rot, root)[0]
+    for eff in list(contacts):
+        j = skeleton.index(eff)
+        ok = np.abs(p[:, j, 1] - skeleton.radius[j]) <= plant_gap_m
+        contacts[eff] = contacts[eff] & ok
+        if not contacts[eff].any():
+            del contacts[eff]
+    return Clip(name or f"{a.name}.to.{b.name}", Q.canonical(Q.normalize(rot)), root, fps,
+                contacts=contacts, exit_frames=(n,), entry_frame=0)
