@@ -1,0 +1,141 @@
+"""`python -m sequencer.authoring.build`: build assets/clips/keys/*.toml into
+assets/clips/built/<clip>.npz for every state and bridge of assets/library.toml.
+
+Deterministic: the same keys give the same bytes (zip entries get a fixed timestamp).
+Options: ``--only NAME`` (repeatable) builds just those clips (and what they start from),
+``--check`` runs the self-check after building, ``--sheets DIR`` writes contact sheets.
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+import tomllib
+import zipfile
+from pathlib import Path
+
+from ..clip import Clip, save_clip
+from ..errors import AssetError, SequencerError
+from ..library import load_library, DEFAULT_LIBRARY_PATH
+from ..skeleton import ASSETS_DIR, load_skeleton
+from .core import build_bridge, build_keyed
+
+__all__ = ["build_all", "KEYS_DIR", "BUILT_DIR", "main"]
+
+KEYS_DIR = ASSETS_DIR / "clips" / "keys"
+BUILT_DIR = ASSETS_DIR / "clips" / "built"
+
+
+def _read(path: Path) -> dict:
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise AssetError(f"{path}: key file not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise AssetError(f"{path}: {e}") from None
+
+
+def expected_lengths(library) -> dict[str, tuple[str, int, float, list]]:
+    """clip -> (kind, frames, fps, exit frames) as the manifest declares it."""
+    out = {}
+    for s in library.states.values():
+        out[s.clip] = ("loop" if s.is_loop else "oneshot", s.frames, s.fps, list(s.exit_frames))
+    for b in library.bridges:
+        if b.clip:
+            out[b.clip] = ("bridge", b.frames, b.fps, [b.frames])
+    return out
+
+
+def build_all(library=None, skeleton=None, keys_dir: Path = KEYS_DIR,
+              only: set[str] | None = None) -> dict[str, Clip]:
+    """Build every clip the library names (in memory): name -> Clip."""
+    library = library or load_library(DEFAULT_LIBRARY_PATH)
+    skeleton = skeleton or load_skeleton()
+    want = expected_lengths(library)
+    specs: dict[str, dict] = {}
+    clips: dict[str, Clip] = {}
+
+    def build(name, stack=()):
+        if name in clips:
+            return clips[name]
+        if name in stack:
+            raise AssetError(f"{keys_dir}/{name}.toml: bridges start from each other in a cycle")
+        spec = specs.get(name) or _read(Path(keys_dir) / f"{name}.toml")
+        where = str(Path(keys_dir) / f"{name}.toml")
+        kind, frames, fps, exits = want.get(name, (spec.get("kind"), spec.get("frames"), spec.get("fps", 30), []))
+        if spec.get("frames", frames) != frames or float(spec.get("fps", fps)) != float(fps):
+            raise AssetError(f"{where}: frames/fps {spec.get('frames')}/{spec.get('fps', 30)} "
+                             f"differ from the manifest's {frames}/{fps}")
+        spec = {**spec, "frames": frames, "fps": fps}
+        if kind != "bridge":
+            spec.setdefault("exit_frames", exits)
+        if "from" in spec:
+            for end in (spec["from"], spec["to"]):
+                build(end["clip"], stack + (name,))
+            c = build_bridge(name, spec, skeleton, clips, where)
+            if kind in ("loop", "oneshot") and kind == "oneshot":
+                c = Clip(**{**c.__dict__, "exit_frames": tuple(exits)})
+        else:
+            spec.setdefault("kind", kind)
+            c = build_keyed(name, spec, skeleton, where)
+        clips[name] = c
+        return c
+
+    for name in sorted(want):
+        if only is None or name in only:
+            build(name)
+    return clips
+
+
+def write_clip(clip: Clip, path: Path) -> None:
+    """save_clip, then rewrite the zip with fixed timestamps so the bytes are stable."""
+    save_clip(clip, path)
+    with zipfile.ZipFile(path) as z:
+        entries = [(i.filename, z.read(i.filename)) for i in z.infolist()]
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as z:
+        for fn, data in entries:
+            zi = zipfile.ZipInfo(fn, date_time=(1980, 1, 1, 0, 0, 0))
+            zi.external_attr = 0o644 << 16
+            z.writestr(zi, data)
+    path.write_bytes(buf.getvalue())
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m sequencer.authoring.build", description=__doc__)
+    ap.add_argument("--only", action="append", help="build only this clip (repeatable)")
+    ap.add_argument("--check", action="store_true", help="run the self-check afterwards")
+    ap.add_argument("--sheets", metavar="DIR", help="write a contact sheet per clip into DIR")
+    ap.add_argument("--out", default=str(BUILT_DIR), help="output directory")
+    a = ap.parse_args(argv)
+    try:
+        library = load_library(DEFAULT_LIBRARY_PATH)
+        skel = load_skeleton()
+        clips = build_all(library, skel, only=set(a.only) if a.only else None)
+        out = Path(a.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for name, c in sorted(clips.items()):
+            if a.only and name not in a.only:
+                continue
+            write_clip(c, out / f"{name}.npz")
+        print(f"built {len(clips)} clips into {out}")
+        if a.sheets:
+            from .sheet import contact_sheet
+            Path(a.sheets).mkdir(parents=True, exist_ok=True)
+            for name, c in sorted(clips.items()):
+                if a.only and name not in a.only:
+                    continue
+                contact_sheet(c, skel, Path(a.sheets) / f"{name}.png")
+        if a.check:
+            from .selfcheck import check_library, format_report
+            rep = check_library(library, clips, skel)
+            print(format_report(rep))
+            return 0 if all(not r["problems"] for r in rep.values()) else 1
+    except SequencerError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""Analytic two-bone IK on the generic skeleton's limbs, vectorised over frames.
+
+A limb is three joints (upper, mid, end): hip-knee-ankle or shoulder-elbow-wrist, whose
+rest offsets are collinear. The mid joint is a pure hinge: its local rotation is
+``axis_angle(HINGE_AXIS, beta)`` with beta >= 0 (flexion), so knees and elbows never
+hyperextend and carry no twist. The upper joint's rotation comes from two directions:
+upper->end towards the target, and the mid joint bulging towards the pole point.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import quat as Q
+
+__all__ = ["CHAINS", "HINGE_AXIS", "two_bone", "chain_of"]
+
+# chain name -> (upper, mid, end, tip): tip is the effector keyed or planted
+CHAINS = {
+    "leg_l": ("pelvis_l", "knee_l", "ankle_l", "foot_l"),
+    "leg_r": ("pelvis_r", "knee_r", "ankle_r", "foot_r"),
+    "arm_l": ("shoulder_l", "elbow_l", "wrist_l", "palm_l"),
+    "arm_r": ("shoulder_r", "elbow_r", "wrist_r", "palm_r"),
+}
+
+# flexion axis of each hinge, in its parent's frame (matches sequencer.lint.HINGES)
+HINGE_AXIS = {
+    "knee_l": (1.0, 0.0, 0.0), "knee_r": (1.0, 0.0, 0.0),
+    "elbow_l": (0.0, -1.0, 0.0), "elbow_r": (0.0, 1.0, 0.0),
+}
+
+
+def chain_of(effector: str) -> str | None:
+    """The chain whose tip (or end joint) is this effector, e.g. 'palm_l' -> 'arm_l'."""
+    for c, (u, m, e, t) in CHAINS.items():
+        if effector in (t, e):
+            return c
+    return None
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 1e-12, n, 1.0)
+
+
+def two_bone(off1: np.ndarray, off2: np.ndarray, hinge: np.ndarray,
+             upper_pos: np.ndarray, parent_world: np.ndarray,
+             end_target: np.ndarray, pole: np.ndarray, end_world: np.ndarray,
+             fallback_pole_dir: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve one limb for F frames.
+
+    off1, off2      : (3,) rest offsets upper->mid (upper frame) and mid->end (mid frame)
+    hinge           : (3,) mid joint's flexion axis in the upper frame
+    upper_pos       : (F, 3) world position of the upper joint
+    parent_world    : (F, 4) world rotation of the upper joint's parent
+    end_target      : (F, 3) world position wanted for the end joint (ankle / wrist)
+    pole            : (F, 3) world point the mid joint bends towards
+    end_world       : (F, 4) world rotation wanted for the end joint
+    fallback_pole_dir : (F, 3) used where the pole lies on the upper->target line
+    returns         : local rotations (F, 4) of upper, mid and end
+    """
+    l1, l2 = np.linalg.norm(off1), np.linalg.norm(off2)
+    d_vec = end_target - upper_pos
+    d = np.linalg.norm(d_vec, axis=-1)
+    d = np.clip(d, abs(l1 - l2) + 1e-4, (l1 + l2) * (1 - 1e-6))
+    cos_g = np.clip((l1 * l1 + l2 * l2 - d * d) / (2 * l1 * l2), -1.0, 1.0)
+    beta = np.pi - np.arccos(cos_g)
+    mid_local = Q.from_axis_angle(np.broadcast_to(hinge, beta.shape + (3,)), beta)
+    # local (upper-frame) geometry
+    end_l = off1 + Q.rotate(mid_local, off2)
+    v0 = _unit(end_l)
+    p0 = off1 - np.sum(off1 * v0, axis=-1, keepdims=True) * v0
+    p0 = _unit(p0)
+    # world geometry
+    v = _unit(d_vec)
+    pv = pole - upper_pos
+    pp = pv - np.sum(pv * v, axis=-1, keepdims=True) * v
+    bad = np.linalg.norm(pp, axis=-1) < 1e-4
+    fb = fallback_pole_dir - np.sum(fallback_pole_dir * v, axis=-1, keepdims=True) * v
+    pp = np.where(bad[:, None], fb, pp)
+    p = _unit(pp)
+    B0 = np.stack([v0, p0, np.cross(v0, p0)], axis=-1)
+    B = np.stack([v, p, np.cross(v, p)], axis=-1)
+    M = B @ np.swapaxes(B0, -1, -2)
+    upper_world = Q.from_matrix(M)
+    upper_local = Q.multiply(Q.inverse(parent_world), upper_world)
+    mid_world = Q.multiply(upper_world, mid_local)
+    end_local = Q.multiply(Q.inverse(mid_world), end_world)
+    return Q.normalize(upper_local), Q.normalize(mid_local), Q.normalize(end_local)

@@ -1,0 +1,149 @@
+"""The built-in move library clips: every manifest clip is built, loads, and measures
+right (plants, floor, seams, bridge ends, speeds), and the build reproduces them."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sequencer.authoring.build import BUILT_DIR, build_all
+from sequencer.authoring.selfcheck import (BANDS_REV_S, check_clip, endpoint_error,
+                                           yaw_rev_s)
+from sequencer.kinematics import forward_kinematics
+from sequencer.library import load_library
+from sequencer.skeleton import load_skeleton
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return load_library(ROOT / "assets" / "library.toml")
+
+
+@pytest.fixture(scope="module")
+def skel():
+    return load_skeleton(ROOT / "assets" / "skeleton.toml")
+
+
+@pytest.fixture(scope="module")
+def clips(lib):
+    return lib.load_clips()
+
+
+def _state_of(lib):
+    return {s.clip: s.name for s in lib.states.values()}
+
+
+def test_every_state_and_bridge_has_a_built_clip_of_the_declared_length(lib, clips):
+    for s in lib.states.values():
+        c = clips[s.clip]
+        assert c.loop == s.is_loop, s.name
+        assert c.fps == s.fps, s.name
+        assert c.num_frames == (s.frames if s.is_loop else s.frames + 1), s.name
+    for b in lib.bridges:
+        if b.clip:
+            assert clips[b.clip].num_frames == b.frames + 1, b.clip
+            assert clips[b.clip].fps == b.fps, b.clip
+
+
+def test_every_clip_passes_the_authoring_checks(lib, clips, skel):
+    state_of = _state_of(lib)
+    bad = {n: r["problems"] for n, c in clips.items()
+           if (r := check_clip(c, skel, state_of.get(n)))["problems"]}
+    assert not bad
+
+
+def test_planted_effectors_are_on_the_floor_and_do_not_slide(clips, skel):
+    for name, c in clips.items():
+        pos = c.positions(skel)
+        for eff, m in c.contacts.items():
+            j = skel.index(eff)
+            assert np.all(np.abs(pos[m, j, 1] - skel.radius[j]) <= 0.03), (name, eff)
+            step = np.linalg.norm(np.diff(pos[:, j][:, [0, 2]], axis=0), axis=-1)
+            assert np.all(step[m[1:] & m[:-1]] <= 0.01), (name, eff)
+
+
+def test_no_body_surface_goes_through_the_floor(clips, skel):
+    for name, c in clips.items():
+        pos = c.positions(skel)
+        assert np.min(pos[..., 1] - skel.radius[None]) >= -0.02, name
+
+
+def test_crown_stays_on_one_floor_point_in_every_headspin(clips, skel):
+    k = skel.index("crown")
+    for name in ("headspin.tick", "headspin.glide", "headspin.drill"):
+        c = clips[name]
+        assert c.contacts["crown"].all(), name
+        p = c.positions(skel)[:, k]
+        assert np.ptp(p[:, 0]) < 1e-4 and np.ptp(p[:, 2]) < 1e-4, name
+
+
+def test_tick_hands_touch_each_half_rev_and_drill_never(clips):
+    tick = clips["headspin.tick"]
+    n = tick.num_frames
+    assert tick.contacts["palm_l"][: n // 2].any() and tick.contacts["palm_r"][n // 2:].any()
+    drill = clips["headspin.drill"]
+    assert not any(drill.contacts.get(h, np.zeros(1, bool)).any() for h in ("palm_l", "palm_r"))
+
+
+def test_loop_seams_are_no_bigger_than_the_typical_frame_step(lib, clips, skel):
+    for s in lib.states.values():
+        if not s.is_loop:
+            continue
+        c = clips[s.clip]
+        pos = c.positions(skel)
+        r, t = c.sample(np.array([float(c.num_frames)]))
+        nf = forward_kinematics(skel, r, t)[0][0]
+        p95 = np.percentile(np.linalg.norm(np.diff(pos, axis=0), axis=-1), 95)
+        assert np.max(np.linalg.norm(nf - pos[-1], axis=-1)) <= 1.5 * p95, s.name
+
+
+def test_bridge_ends_match_source_exit_and_target_entry_within_2cm(lib, clips, skel):
+    for b in lib.bridges:
+        src, dst = clips[lib.states[b.src].clip], clips[lib.states[b.dst].clip]
+        if b.is_direct:
+            for ex in b.exit_frames:
+                assert endpoint_error(skel, dst, b.entry_frame, src, ex) <= 0.02, b.name
+            continue
+        bc = clips[b.clip]
+        for ex in b.exit_frames:
+            assert endpoint_error(skel, bc, 0, src, ex) <= 0.02, (b.name, ex)
+        assert endpoint_error(skel, bc, bc.num_frames - 1, dst, b.entry_frame) <= 0.02, b.name
+
+
+def test_headspin_speeds_are_ordered_drill_over_glide_over_tick(clips, skel):
+    tick, glide, drill = (abs(yaw_rev_s(clips[n], skel))
+                          for n in ("headspin.tick", "headspin.glide", "headspin.drill"))
+    assert 0.5 <= tick <= 1.0 and 1.0 <= glide <= 2.0 and 2.0 <= drill <= 4.0
+    assert drill > glide > tick
+
+
+def test_swipe_turns_84_1_degrees_per_22_frame_cycle_at_25_fps(clips, skel):
+    c = clips["swipe"]
+    assert c.num_frames == 22 and c.fps == 25
+    assert c.cycle_yaw_deg == pytest.approx(84.1)
+    assert abs(yaw_rev_s(c, skel)) * 360 * 22 / 25 == pytest.approx(84.1, rel=0.02)
+
+
+def test_power_move_yaw_rates_lie_in_their_bands(lib, clips, skel):
+    for state, (lo, hi) in BANDS_REV_S.items():
+        assert lo <= abs(yaw_rev_s(clips[lib.states[state].clip], skel)) <= hi, state
+
+
+def test_the_build_reproduces_the_committed_clips(lib, clips, skel):
+    built = build_all(lib, skel)
+    assert set(built) == set(clips)
+    for n, c in built.items():
+        np.testing.assert_array_equal(c.rotations, clips[n].rotations, err_msg=n)
+        np.testing.assert_array_equal(c.root_translation, clips[n].root_translation, err_msg=n)
+        assert sorted(c.contacts) == sorted(clips[n].contacts), n
+        assert c.exit_frames == clips[n].exit_frames, n
+
+
+def test_the_build_writes_the_same_bytes_twice(tmp_path, clips):
+    from sequencer.authoring.build import write_clip
+    c = clips["windmill"]
+    write_clip(c, tmp_path / "a.npz")
+    write_clip(c, tmp_path / "b.npz")
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    assert (tmp_path / "a.npz").read_bytes() == (BUILT_DIR / "windmill.npz").read_bytes()
