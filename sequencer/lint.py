@@ -63,6 +63,8 @@ PLANT_MAX_SLIDE_M = 0.01        # per frame, horizontal
 FLOOR_MAX_DEPTH_M = 0.02        # body surface below y = 0
 HYPEREXTENSION_MAX_DEG = 10.0   # past straight, the wrong way
 QUAT_NORM_TOL = 1e-3
+AIRBORNE_M = 0.03               # informational only (not a check of the issue): frames whose
+                                # lowest body surface is above this count as airborne
 
 # Hinges: joint -> (child joint, flexion axis in the parent joint's frame). On the generic
 # skeleton's rest T-pose (facing +Z, left is +X) a knee flexes by rotating the shin about
@@ -157,6 +159,8 @@ class ClipRow:
     hyper_deg: float = 0.0
     yaw_rev_s: float | None = None
     band: str = ""
+    air_cm: float = 0.0            # highest lowest-body-surface over the clip (informational)
+    air_frames: int = 0            # frames with nothing within AIRBORNE_M of the floor
     violations: int = 0
 
 
@@ -186,14 +190,15 @@ class LintReport:
                           ("seam cm (limit)", "right"), ("bridge cm", "right"),
                           ("plant gap cm", "right"), ("slide cm/fr", "right"),
                           ("floor cm", "right"), ("hyperext °", "right"), ("yaw rev/s", "right"),
-                          ("band", "left"), ("viol.", "right")]:
+                          ("band", "left"), ("air cm (fr)", "right"), ("viol.", "right")]:
             t.add_column(col, justify=just)
         for r in self.rows:
             seam = "-" if r.seam_cm is None else f"{r.seam_cm:.2f} ({r.seam_limit_cm:.2f})"
             viol = f"[red]{r.violations}[/red]" if r.violations else "[green]0[/green]"
             t.add_row(r.clip, r.role, str(r.samples), f"{r.fps:g}", seam, f(r.bridge_cm),
                       f(r.plant_gap_cm), f(r.slide_cm), f(r.floor_cm), f(r.hyper_deg, "{:.1f}"),
-                      f(r.yaw_rev_s, "{:.3f}"), r.band, viol)
+                      f(r.yaw_rev_s, "{:.3f}"), r.band,
+                      f"{r.air_cm:.1f} ({r.air_frames})" if r.air_frames else "-", viol)
         return t
 
     def print(self, console=None) -> None:
@@ -261,6 +266,8 @@ def lint_clip(clip, skeleton, role: str | None = None, band: Band | None = None,
     depth, r = M.floor_violations(pos, skeleton.radius, FLOOR_MAX_DEPTH_M, names, clip.name)
     row.floor_cm = depth * 100
     recs += r
+    low = M.lowest_surface(pos, skeleton.radius)
+    row.air_cm, row.air_frames = float(low.max()) * 100, int((low > AIRBORNE_M).sum())
     tri, axes = _hinges(skeleton)
     if tri:
         hx, r = M.hyperextension_violations(pos, wrot, tri, axes,

@@ -55,7 +55,7 @@ from . import quat as Q
 
 __all__ = [
     "Violation", "joint_motion", "motion_percentile", "seam_error", "pose_distance",
-    "effector_height", "effector_slide", "floor_penetration", "hinge_angles",
+    "effector_height", "effector_slide", "floor_penetration", "lowest_surface", "hinge_angles",
     "hyperextension", "headings", "yaw_rate", "quat_norm_error", "nonfinite_frames",
     "runs", "seam_violations", "pose_violations", "planted_violations", "floor_violations",
     "hyperextension_violations", "quat_violations",
@@ -180,6 +180,13 @@ def floor_penetration(positions: np.ndarray, radius: np.ndarray) -> np.ndarray:
     """max(0, radius - y): depth of the body surface under the floor, (F, J) metres."""
     p = np.asarray(positions, dtype=np.float64)
     return np.maximum(0.0, np.asarray(radius, float)[None, :] - p[..., 1])
+
+
+def lowest_surface(positions: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Height of the lowest body surface per frame, min_j (y - radius), (F,) metres.
+    Well above 0 means nothing touches the floor: the body is airborne on that frame."""
+    p = np.asarray(positions, dtype=np.float64)
+    return (p[..., 1] - np.asarray(radius, float)[None, :]).min(axis=1)
 
 
 def hinge_angles(positions: np.ndarray, world_rotations: np.ndarray,

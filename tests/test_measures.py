@@ -264,3 +264,9 @@ def test_nan_sample_is_flagged():
 def test_runs_are_inclusive_first_last_pairs():
     assert M.runs(np.array([0, 1, 1, 0, 1], bool)) == [(1, 2), (4, 4)]
     assert M.runs(np.zeros(3, bool)) == []
+
+
+def test_lowest_surface_is_the_lowest_joint_minus_its_radius():
+    p = still(2, 2, y=0.5)
+    p[1, 1, 1] = 0.10
+    np.testing.assert_allclose(M.lowest_surface(p, np.array([0.1, 0.05])), [0.4, 0.05])
