@@ -1,11 +1,13 @@
 """The package imports without any GL stack; only sequencer.render may import GL or bpy."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+IMPORT_GL = re.compile(r"^\s*(import|from)\s+(pyrender|OpenGL|bpy)\b")
 
 
 def test_import_sequencer_loads_no_gl_or_bpy():
@@ -21,8 +23,7 @@ def test_only_the_render_package_imports_gl():
     for p in (REPO / "sequencer").rglob("*.py"):
         if "render" in p.relative_to(REPO / "sequencer").parts:
             continue
-        text = p.read_text(encoding="utf-8")
-        for mod in ("import pyrender", "from pyrender", "import OpenGL", "from OpenGL", "import bpy"):
-            if mod in text:
-                offenders.append(f"{p.relative_to(REPO)}: {mod}")
+        for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1):
+            if IMPORT_GL.match(line):
+                offenders.append(f"{p.relative_to(REPO)}:{n}: {line.strip()}")
     assert offenders == []
