@@ -147,3 +147,15 @@ def test_the_build_writes_the_same_bytes_twice(tmp_path, clips):
     write_clip(c, tmp_path / "b.npz")
     assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
     assert (tmp_path / "a.npz").read_bytes() == (BUILT_DIR / "windmill.npz").read_bytes()
+
+
+def test_every_clip_exports_to_bvh_and_reads_back(clips, skel, tmp_path):
+    from sequencer.bvh import read_generic_bvh, write_clip_bvh
+    for name, c in clips.items():
+        p = tmp_path / f"{name}.bvh"
+        write_clip_bvh(p, c, skel)
+        sk2, rot, tr, fps = read_generic_bvh(p)
+        assert rot.shape[0] == c.num_frames and fps == pytest.approx(c.fps), name
+        a = c.positions(skel)
+        b = forward_kinematics(sk2, rot, tr)[0]
+        assert np.max(np.abs(a - b)) < 2e-3, name
