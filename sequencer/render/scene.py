@@ -1,0 +1,347 @@
+"""The pyrender scene: the dancer's rigid parts, the stage and lights, one reused renderer.
+
+The only module (with ``loop``) that imports pyrender/OpenGL. ``open_gl()`` sets
+PYOPENGL_PLATFORM=egl (and EGL_PLATFORM=surfaceless when there is no GPU device)
+unless the user set them, then imports pyrender; a missing EGL stack is a RenderError
+naming the packages to install.
+
+Per frame the renderer moves one node per carrying joint with ``set_pose`` and moves
+the camera; no mesh is uploaded after the first frame. The key light's shadow map is
+fitted to the stage (not pyrender's whole-scene box), so its 2048² texels cover a few
+metres and the shadow stays crisp.
+"""
+from __future__ import annotations
+
+import glob
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import AssetError, RenderError
+from .scene_spec import STAGE, StageSpec, hex_to_srgb, srgb_to_linear
+
+__all__ = ["open_gl", "DancerScene", "EGL_PACKAGES", "background_gradient", "composite_over"]
+
+EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
+
+_pyrender = None
+
+
+def _have_gpu() -> bool:
+    return bool(glob.glob("/dev/nvidia[0-9]*") or glob.glob("/dev/dri/renderD*"))
+
+
+def open_gl():
+    """Import pyrender headless (EGL). Returns the module or raises RenderError."""
+    global _pyrender
+    if _pyrender is not None:
+        return _pyrender
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    if not _have_gpu():
+        os.environ.setdefault("EGL_PLATFORM", "surfaceless")
+    try:
+        import pyrender  # noqa: WPS433 (lazy on purpose: the rest of sequencer is GL-free)
+    except Exception as e:  # PyOpenGL raises ImportError/AttributeError without libEGL
+        raise RenderError(_egl_message(e)) from None
+    _pyrender = pyrender
+    return pyrender
+
+
+def _egl_message(e: Exception) -> str:
+    return (f"cannot open a headless OpenGL context through EGL ({type(e).__name__}: {e}).\n"
+            f"  Install the EGL stack: sudo apt-get install {EGL_PACKAGES}\n"
+            f"  (or run ./scripts/ensure-egl.sh); PYOPENGL_PLATFORM="
+            f"{os.environ.get('PYOPENGL_PLATFORM', '')!r}")
+
+
+def background_gradient(width: int, height: int, spec: StageSpec = STAGE) -> np.ndarray:
+    """(H, W, 3) uint16 sRGB 0..255 vertical gradient, top -> bottom (smoothstep)."""
+    top, bot = hex_to_srgb(spec.bg_top), hex_to_srgb(spec.bg_bottom)
+    s = np.linspace(0.0, 1.0, height)
+    s = s * s * (3 - 2 * s)
+    col = (top[None, :] * (1 - s[:, None]) + bot[None, :] * s[:, None]) * 255.0
+    return np.ascontiguousarray(np.broadcast_to(np.round(col)[:, None, :], (height, width, 3))
+                                ).astype(np.uint16)
+
+
+def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
+    """Premultiplied (H, W, 4) uint8 over a (H, W, 3) uint16 background -> (H, W, 3) uint8."""
+    a = rgba[..., 3:4].astype(np.uint16)
+    out = rgba[..., :3].astype(np.uint16)
+    out += (bg * (255 - a) + 127) // 255
+    np.minimum(out, 255, out=out)
+    return out.astype(np.uint8)
+
+
+def _trimesh_floor(cx: float, cz: float, half: float, spec: StageSpec):
+    """The mat as one vertex-coloured trimesh: a slab with its top at y = 0, grid lines,
+    a border. Colours are stored linear (glTF/pyrender vertex colours are linear)."""
+    import trimesh
+
+    def colour(h):
+        lin = srgb_to_linear(hex_to_srgb(h))
+        return np.append(np.round(lin * 255), 255).astype(np.uint8)
+
+    pieces = []
+
+    def box(x0, x1, z0, z1, y0, y1, col):
+        m = trimesh.creation.box(extents=[x1 - x0, y1 - y0, z1 - z0])
+        m.apply_translation([(x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2])
+        m.visual = trimesh.visual.ColorVisuals(m, vertex_colors=np.tile(colour(col), (8, 1)))
+        pieces.append(m)
+
+    b = spec.border_m
+    box(cx - half - b, cx + half + b, cz - half - b, cz + half + b, -spec.thickness_m, -0.0005,
+        spec.edge_colour)
+    box(cx - half, cx + half, cz - half, cz + half, -spec.thickness_m, 0.0, spec.mat_colour)
+    step = spec.grid_step_m
+    n = int(round(half / step))
+    lift = 0.0012
+    for i in range(-n, n + 1):
+        major = (i % spec.major_every) == 0
+        w = (spec.major_line_width_m if major else spec.line_width_m) / 2
+        col = spec.major_line_colour if major else spec.line_colour
+        x = cx + i * step
+        z = cz + i * step
+        box(x - w, x + w, cz - half, cz + half, 0.0, lift, col)
+        box(cx - half, cx + half, z - w, z + w, 0.0, lift * 1.5, col)
+    floor = trimesh.util.concatenate(pieces)
+    return floor
+
+
+_PATCHED: dict = {}
+
+
+def _patch_pyrender(pr, msaa_samples: int, shadow_size: int) -> None:
+    """Process-wide tweaks to pyrender 0.1.45 for llvmpipe speed (see the module header):
+    the lean fragment shader, the multisample count and the shadow-map size. pyrender
+    reads these module globals when a renderer or light is created."""
+    import pyrender.light as prl
+    import pyrender.renderer as prr
+    from OpenGL import GL
+    from pyrender.shader_program import ShaderProgramCache
+
+    if "orig_ms" not in _PATCHED:
+        _PATCHED["orig_ms"] = GL.glRenderbufferStorageMultisample
+    orig = _PATCHED["orig_ms"]
+    prr.glRenderbufferStorageMultisample = (
+        lambda target, _samples, fmt, w, h: orig(target, msaa_samples, fmt, w, h))
+    prr.SHADOW_TEX_SZ = shadow_size
+    prl.SHADOW_TEX_SZ = shadow_size
+
+    if "cache" not in _PATCHED:
+        class LeanPrograms(ShaderProgramCache):
+            def get_program(self, vertex_shader, fragment_shader, geometry_shader=None,
+                            defines=None):
+                if fragment_shader == "mesh.frag":
+                    fragment_shader = str(LEAN_FRAG)
+                return super().get_program(vertex_shader, fragment_shader, geometry_shader,
+                                           defines)
+        _PATCHED["cache"] = LeanPrograms
+
+
+LEAN_FRAG = Path(__file__).resolve().parent / "shaders" / "lean_mesh.frag"
+
+
+def _primitive(pr, mesh, material, smooth: bool):
+    """A pyrender Primitive straight from a vertex-coloured trimesh (opaque: pyrender's
+    from_trimesh would mark vertex colours as alpha-blended)."""
+    colors = np.asarray(mesh.visual.vertex_colors, dtype=np.float32)[:, :4] / 255.0
+    if smooth:
+        return pr.Primitive(positions=np.asarray(mesh.vertices, np.float32),
+                            normals=np.asarray(mesh.vertex_normals, np.float32),
+                            color_0=colors, indices=np.asarray(mesh.faces, np.uint32),
+                            material=material)
+    f = np.asarray(mesh.faces)
+    return pr.Primitive(positions=np.asarray(mesh.vertices, np.float32)[f].reshape(-1, 3),
+                        normals=np.repeat(np.asarray(mesh.face_normals, np.float32), 3, axis=0),
+                        color_0=colors[f].reshape(-1, 4), material=material)
+
+
+class DancerScene:
+    """One pyrender scene and OffscreenRenderer for a skeleton, stage and image size.
+
+    joint_names  : skeleton joint names (timeline order)
+    stage        : (centre_x, centre_z, half_size) of the mat, metres (scene_spec.stage_bounds)
+    size         : (width, height) pixels
+    yfov, znear, zfar : the camera (radians, metres)
+    character    : path of the dancer glb
+    shadow_radius_m : radius around the dancer's centroid that the shadow map covers
+    msaa         : multisamples per pixel (0 = none)
+    """
+
+    def __init__(self, joint_names, stage, size, yfov, znear, zfar, character: Path,
+                 shadows: bool = True, spec: StageSpec = STAGE, shadow_radius_m: float = 1.6,
+                 msaa: int = 4, shadow_size: int = 1024):
+        pr = open_gl()
+        import trimesh
+        _patch_pyrender(pr, msaa, shadow_size)
+        self.width, self.height = int(size[0]), int(size[1])
+        self.shadows = shadows
+        try:
+            tm = trimesh.load(str(character), force="scene", process=False)
+        except Exception as e:  # noqa: BLE001 (any loader failure is an asset problem)
+            raise AssetError(f"{character}: cannot load the character ({e}); rebuild it with "
+                             "`python -m sequencer.render.build_character`") from None
+        self.scene = pr.Scene(bg_color=[0.0, 0.0, 0.0, 0.0],
+                              ambient_light=srgb_to_linear(hex_to_srgb(spec.ambient)))
+        names = list(joint_names)
+        skin = pr.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0],
+                                            metallicFactor=0.0, roughnessFactor=0.55)
+        self.joint_nodes: list[tuple[int, object]] = []   # (joint index, node)
+        for jname, geom in tm.geometry.items():
+            if jname not in names:
+                raise AssetError(f"{character}: mesh {jname!r} names no joint of the skeleton; "
+                                 "rebuild with `python -m sequencer.render.build_character`")
+            mesh = pr.Mesh(primitives=[_primitive(pr, geom, skin, smooth=True)], name=jname)
+            node = self.scene.add(mesh, name=jname)
+            self.joint_nodes.append((names.index(jname), node))
+        self.joint_nodes.sort(key=lambda t: t[0])
+
+        cx, cz, half = stage
+        self.stage_centre = np.array([cx, 1.0, cz])
+        floor = _trimesh_floor(cx, cz, half, spec)
+        mat = pr.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0],
+                                           metallicFactor=0.0, roughnessFactor=0.8)
+        self.floor_node = self.scene.add(pr.Mesh(primitives=[_primitive(pr, floor, mat, False)],
+                                                 name="stage"), name="stage")
+
+        self.key_light = None
+        for light in spec.lights:
+            col = srgb_to_linear(hex_to_srgb(light.colour))
+            d = np.asarray(light.direction, dtype=np.float64)
+            if light.kind == "directional":
+                pose = _light_pose(d)
+                node = self.scene.add(pr.DirectionalLight(color=col, intensity=light.intensity),
+                                      pose=pose, name=light.name)
+                if light.shadows and self.key_light is None:
+                    self.key_light = node
+            elif light.kind == "point":
+                pose = np.eye(4)
+                pose[:3, 3] = self.stage_centre - d * light.distance_m
+                self.scene.add(pr.PointLight(color=col,
+                                             intensity=light.intensity * light.distance_m ** 2),
+                               pose=pose, name=light.name)
+            else:
+                raise AssetError(f"light {light.name!r}: unknown kind {light.kind!r}")
+        self.camera = pr.PerspectiveCamera(yfov=float(yfov), aspectRatio=self.width / self.height,
+                                           znear=float(znear), zfar=float(zfar))
+        self.camera_node = self.scene.add(self.camera, pose=np.eye(4), name="camera")
+
+        try:
+            self.renderer = pr.OffscreenRenderer(self.width, self.height)
+        except Exception as e:  # noqa: BLE001 (EGL failures come as many types)
+            raise RenderError(_egl_message(e)) from None
+        inner = self.renderer._renderer
+        inner._program_cache = _PATCHED["cache"]()
+        self._want_depth = False
+        inner._read_main_framebuffer = self._read_framebuffer
+        self.shadow_radius_m = float(shadow_radius_m)
+        self._shadow_centre = self.stage_centre.copy()
+        inner._get_light_cam_matrices = self._light_cam_matrices
+        flags = pr.RenderFlags.RGBA
+        if shadows:
+            flags |= pr.RenderFlags.SHADOWS_DIRECTIONAL
+        self.flags = flags
+        self.seg_map = {node: _id_colour(int(j) + 2) for j, node in self.joint_nodes}
+        self.seg_map[self.floor_node] = _id_colour(1)
+        self._pr = pr
+
+    # -- pyrender hooks ---------------------------------------------------------------
+
+    def _light_cam_matrices(self, scene, light_node, flags):
+        """An orthographic shadow camera fitted to the dancer (a sphere of shadow_radius_m
+        about this frame's centroid), snapped to whole texels so the edges do not crawl."""
+        pr = self._pr
+        pose = scene.get_pose(light_node).copy()
+        rot = pose[:3, :3]
+        r = self.shadow_radius_m
+        texel = 2.0 * r / float(pr.renderer.SHADOW_TEX_SZ)
+        c_light = rot.T @ self._shadow_centre
+        c_light[:2] = np.round(c_light[:2] / texel) * texel
+        c = rot @ c_light
+        depth = r + 4.0
+        pose[:3, 3] = c + pose[:3, 2] * depth          # back along the light (+Z of its pose)
+        cam = pr.OrthographicCamera(xmag=r, ymag=r, znear=0.05, zfar=depth + r + 0.5)
+        return np.linalg.inv(pose), cam.get_projection_matrix()
+
+    def _read_framebuffer(self, scene, flags):
+        """pyrender's read-back, minus the work we do not need: the colour only, flipped
+        as a view, and the depth only when asked for (EXR)."""
+        from OpenGL import GL
+        inner = self.renderer._renderer
+        w, h = inner._main_fb_dims
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, inner._main_fb_ms)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, inner._main_fb)
+        GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+        if self._want_depth:
+            GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_DEPTH_BUFFER_BIT, GL.GL_NEAREST)
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, inner._main_fb)
+        buf = GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
+        color = np.frombuffer(buf, dtype=np.uint8).reshape(h, w, 4)[::-1]
+        depth = None
+        if self._want_depth:
+            dbuf = GL.glReadPixels(0, 0, w, h, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT)
+            d = np.frombuffer(dbuf, dtype=np.float32).reshape(h, w)[::-1]
+            n, f = self.camera.znear, self.camera.zfar
+            ndc = 2.0 * d - 1.0
+            z = (2.0 * n * f) / (f + n - ndc * (f - n))
+            depth = np.where(d >= 1.0, 0.0, z).astype(np.float32)
+        return color, depth
+
+    # -- per frame --------------------------------------------------------------------
+
+    def set_pose(self, joint_mats: np.ndarray, camera_pose: np.ndarray) -> None:
+        """joint_mats : (J, 4, 4) world matrices of every skeleton joint; camera_pose (4, 4)."""
+        for j, node in self.joint_nodes:
+            self.scene.set_pose(node, joint_mats[j])
+        self.scene.set_pose(self.camera_node, camera_pose)
+        self._shadow_centre = joint_mats[:, :3, 3].mean(axis=0)
+
+    def render(self, depth: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """-> premultiplied sRGB (H, W, 4) uint8 with a transparent background, and when
+        depth is asked for, (H, W) float32 metres along the view axis (0 where empty)."""
+        self._want_depth = depth
+        return self.renderer.render(self.scene, flags=self.flags)
+
+    def render_ids(self) -> np.ndarray:
+        """(H, W) uint32: 0 background, 1 stage, 2 + joint index for the dancer's parts.
+        Multisampled edges mix two codes; those pixels are given 0."""
+        pr = self._pr
+        self._want_depth = False
+        seg, _ = self.renderer.render(self.scene, flags=pr.RenderFlags.SEG,
+                                      seg_node_map=self.seg_map)
+        seg = seg.astype(np.uint32)
+        ids = seg[..., 0]
+        ok = (seg[..., 1] == (ids * 73 + 41) % 256) & (seg[..., 2] == (ids * 151 + 7) % 256)
+        return np.where(ok, ids, 0).astype(np.uint32)
+
+    def id_names(self, joint_names) -> dict[int, str]:
+        out = {0: "background", 1: "stage"}
+        for j, _ in self.joint_nodes:
+            out[int(j) + 2] = joint_names[j]
+        return out
+
+    def close(self) -> None:
+        try:
+            self.renderer.delete()
+        except Exception:  # noqa: BLE001 (teardown of a dying context must not mask errors)
+            pass
+
+
+def _id_colour(i: int) -> tuple[int, int, int]:
+    """A code whose channels agree only for unmixed pixels (see render_ids)."""
+    return (i % 256, (i * 73 + 41) % 256, (i * 151 + 7) % 256)
+
+
+def _light_pose(direction: np.ndarray) -> np.ndarray:
+    """A pose whose -Z axis points along direction (pyrender lights shine down -Z)."""
+    z = -direction / np.linalg.norm(direction)
+    up = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    x = np.cross(up, z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, y, z
+    return m

@@ -1,0 +1,128 @@
+#version 330 core
+// A lean replacement for pyrender's mesh.frag (same inputs and uniform names), about
+// three times cheaper on llvmpipe: Lambert diffuse with a normalised Blinn-Phong
+// highlight, a sky/ground ambient, and one bilinear shadow lookup (4 taps) per
+// shadowed directional light instead of pyrender's 36-tap PCF.
+
+struct DirectionalLight {
+    vec3 color;
+    float intensity;
+    vec3 direction;
+#ifdef DIRECTIONAL_LIGHT_SHADOWS
+    sampler2D shadow_map;
+    mat4 light_matrix;
+#endif
+};
+
+struct PointLight {
+    vec3 color;
+    float intensity;
+    float range;
+    vec3 position;
+};
+
+struct Material {
+    vec3 emissive_factor;
+#ifdef USE_METALLIC_MATERIAL
+    vec4 base_color_factor;
+    float metallic_factor;
+    float roughness_factor;
+#endif
+};
+
+uniform Material material;
+uniform PointLight point_lights[MAX_POINT_LIGHTS];
+uniform int n_point_lights;
+uniform DirectionalLight directional_lights[MAX_DIRECTIONAL_LIGHTS];
+uniform int n_directional_lights;
+uniform vec3 cam_pos;
+uniform vec3 ambient_light;
+
+in vec3 frag_position;
+#ifdef NORMAL_LOC
+in vec3 frag_normal;
+#endif
+#ifdef COLOR_0_LOC
+in vec4 color_multiplier;
+#endif
+
+out vec4 frag_color;
+
+const float PI = 3.141592653589793;
+
+#ifdef DIRECTIONAL_LIGHT_SHADOWS
+float shadow_calc(mat4 light_matrix, sampler2D shadow_map, float nl)
+{
+    vec4 p = light_matrix * vec4(frag_position, 1.0);
+    vec3 c = p.xyz / p.w * 0.5 + 0.5;
+    // outside the map (which is fitted to the dancer, not the stage): nothing casts
+    if (c.z > 1.0 || any(lessThan(c.xy, vec2(0.0))) || any(greaterThan(c.xy, vec2(1.0))))
+        return 0.0;
+    float bias = max(0.0015 * (1.0 - nl), 0.0002);
+    float cmp = c.z - bias;
+    // texelFetch: no filtering or LOD work, the cheapest lookup on llvmpipe
+    ivec2 size = textureSize(shadow_map, 0);
+    vec2 st = c.xy * vec2(size) - 0.5;
+    vec2 f = fract(st);
+    ivec2 i0 = clamp(ivec2(floor(st)), ivec2(0), size - 2);
+    float lb = cmp > texelFetch(shadow_map, i0, 0).r ? 1.0 : 0.0;
+    float rb = cmp > texelFetch(shadow_map, i0 + ivec2(1, 0), 0).r ? 1.0 : 0.0;
+    float lt = cmp > texelFetch(shadow_map, i0 + ivec2(0, 1), 0).r ? 1.0 : 0.0;
+    float rt = cmp > texelFetch(shadow_map, i0 + ivec2(1, 1), 0).r ? 1.0 : 0.0;
+    return mix(mix(lb, rb, f.x), mix(lt, rt, f.x), f.y);
+}
+#endif
+
+void main()
+{
+    vec4 base = vec4(1.0);
+    float rough = 0.6;
+#ifdef USE_METALLIC_MATERIAL
+    base = material.base_color_factor;
+    rough = material.roughness_factor;
+#endif
+#ifdef COLOR_0_LOC
+    base *= color_multiplier;
+#endif
+#ifdef NORMAL_LOC
+    vec3 n = normalize(frag_normal);
+#else
+    vec3 n = normalize(cross(dFdx(frag_position), dFdy(frag_position)));
+#endif
+    vec3 v = normalize(cam_pos - frag_position);
+    if (dot(n, v) < 0.0) n = -n;
+    float shin = mix(64.0, 6.0, rough);
+    float spec_norm = 0.04 * (shin + 8.0) / (8.0 * PI);
+    vec3 diff = base.rgb / PI;
+    vec3 color = vec3(0.0);
+
+    for (int i = 0; i < n_directional_lights; i++) {
+        vec3 l = -directional_lights[i].direction;
+        float nl = max(dot(n, l), 0.0);
+        vec3 h = normalize(l + v);
+        float s = spec_norm * pow(max(dot(n, h), 0.0), shin);
+        vec3 res = nl * directional_lights[i].intensity * directional_lights[i].color * (diff + s);
+#ifdef DIRECTIONAL_LIGHT_SHADOWS
+        res *= 1.0 - shadow_calc(directional_lights[i].light_matrix,
+                                 directional_lights[i].shadow_map, nl);
+#endif
+        color += res;
+    }
+    for (int i = 0; i < n_point_lights; i++) {
+        vec3 dl = point_lights[i].position - frag_position;
+        float dist2 = dot(dl, dl);
+        vec3 l = dl * inversesqrt(dist2);
+        float nl = max(dot(n, l), 0.0);
+        color += nl * point_lights[i].intensity / dist2 * point_lights[i].color * diff;
+    }
+    // sky/ground ambient: lighter from above, darker from below
+    color += base.rgb * ambient_light * (0.7 + 0.3 * n.y);
+#ifdef USE_METALLIC_MATERIAL
+    color += material.emissive_factor;
+#endif
+    // encode with the sRGB curve (IEC 61966-2-1), so the EXR writer can invert it exactly
+    color = clamp(color, 0.0, 1.0);
+    vec3 lo = color * 12.92;
+    vec3 hi = 1.055 * pow(color, vec3(1.0 / 2.4)) - 0.055;
+    frag_color = vec4(mix(lo, hi, step(vec3(0.0031308), color)), base.a);
+}

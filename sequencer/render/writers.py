@@ -1,0 +1,275 @@
+"""Frame writers: MP4 through an ffmpeg pipe, PNG and EXR sequences, and a writer thread.
+
+GL-free. Every file is written under a temporary name in its own directory
+(``.<name>.<random>.part``) and moved into place with ``os.replace`` once complete, so
+an interrupted render never leaves a partial file under a final name. ``abort()``
+removes whatever is in flight.
+
+Sequence names: a run of '#' in the pattern is the frame number, zero padded to the
+run's length (``take.####.png`` -> ``take.0012.png``); frame numbers are timeline frames.
+"""
+from __future__ import annotations
+
+import os
+import queue
+import re
+import subprocess
+import tempfile
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import RenderError
+
+__all__ = ["sequence_path", "temp_path", "Mp4Writer", "PngSequenceWriter", "ExrSequenceWriter",
+           "ThreadedWriter", "srgb8_to_linear", "ffmpeg_command"]
+
+_HASHES = re.compile(r"#+")
+
+
+def sequence_path(pattern: str | Path, frame: int) -> Path:
+    """The file of one frame of a sequence pattern (the last run of '#')."""
+    s = str(pattern)
+    runs = list(_HASHES.finditer(s))
+    if not runs:
+        raise RenderError(f"{pattern}: a sequence pattern needs '####' for the frame number")
+    m = runs[-1]
+    return Path(s[:m.start()] + str(int(frame)).zfill(len(m.group())) + s[m.end():])
+
+
+def temp_path(final: Path) -> Path:
+    """A fresh temporary file next to final (created empty, mode 0644)."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=final.parent, prefix="." + final.name + ".", suffix=".part")
+    os.close(fd)
+    os.chmod(tmp, 0o644)
+    return Path(tmp)
+
+
+def _unlink(p: Path | None) -> None:
+    if p is not None:
+        try:
+            os.unlink(p)
+        except FileNotFoundError:
+            pass
+
+
+_SRGB_LUT = None
+
+
+def srgb8_to_linear(rgba: np.ndarray) -> np.ndarray:
+    """Premultiplied sRGB (H, W, 4) uint8 -> premultiplied linear (H, W, 4) float32.
+
+    Colour is un-premultiplied, decoded with the sRGB EOTF, and premultiplied again.
+    """
+    global _SRGB_LUT
+    if _SRGB_LUT is None:
+        c = np.arange(256) / 255.0
+        _SRGB_LUT = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+    a = rgba[..., 3].astype(np.float32) / 255.0
+    rgb = rgba[..., :3].astype(np.float32)
+    safe = np.maximum(a, 1.0 / 255.0)[..., None]
+    straight = np.clip(np.rint(rgb / safe), 0, 255).astype(np.uint8)
+    out = np.empty(rgba.shape, dtype=np.float32)
+    out[..., :3] = _SRGB_LUT[straight] * a[..., None]
+    out[..., 3] = a
+    return out
+
+
+def ffmpeg_command(exe: str, size: tuple[int, int], fps: float, out: Path, crf: int = 18) -> list[str]:
+    """H.264 yuv420p, converted and tagged bt709 (limited range), faststart."""
+    w, h = size
+    return [exe, "-hide_banner", "-loglevel", "error", "-nostdin", "-y",
+            "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps}", "-i", "-",
+            "-an", "-vf", "scale=out_color_matrix=bt709:out_range=tv,format=yuv420p",
+            "-c:v", "libx264", "-preset", "medium", "-crf", str(crf), "-pix_fmt", "yuv420p",
+            "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709",
+            "-color_range", "tv", "-movflags", "+faststart", "-f", "mp4", str(out)]
+
+
+class Mp4Writer:
+    """Streams RGB frames into ffmpeg; the MP4 appears under its name only when complete."""
+
+    def __init__(self, path: str | Path, size: tuple[int, int], fps: float, crf: int = 18):
+        import imageio_ffmpeg
+        self.path = Path(path)
+        w, h = size
+        if w % 2 or h % 2:
+            raise RenderError(f"MP4 (yuv420p) needs an even width and height, got {w}x{h}")
+        self.size = (int(w), int(h))
+        self.tmp = temp_path(self.path)
+        cmd = ffmpeg_command(imageio_ffmpeg.get_ffmpeg_exe(), self.size, fps, self.tmp, crf)
+        # its own session: a terminal's Ctrl-C reaches us, and we stop ffmpeg ourselves
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     start_new_session=True)
+        self.frames = 0
+
+    def write(self, frame: int, rgb: np.ndarray, **_) -> None:
+        if rgb.shape != (self.size[1], self.size[0], 3):
+            raise RenderError(f"frame {frame}: image is {rgb.shape}, expected {self.size[::-1]}")
+        try:
+            self.proc.stdin.write(np.ascontiguousarray(rgb, dtype=np.uint8).data)
+        except BrokenPipeError:
+            raise RenderError(f"ffmpeg stopped: {self._stderr()}") from None
+        self.frames += 1
+
+    def _stderr(self) -> str:
+        try:
+            return self.proc.stderr.read().decode(errors="replace").strip()[-2000:]
+        except Exception:  # noqa: BLE001 (best-effort diagnostics)
+            return ""
+
+    def close(self) -> list[Path]:
+        try:
+            self.proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        rc = self.proc.wait()
+        if rc != 0:
+            err = self._stderr()
+            _unlink(self.tmp)
+            raise RenderError(f"ffmpeg failed (exit {rc}): {err}")
+        self.proc.stderr.close()
+        os.replace(self.tmp, self.path)
+        return [self.path]
+
+    def abort(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            pass
+        for s in (self.proc.stdin, self.proc.stderr):
+            try:
+                s.close()
+            except Exception:  # noqa: BLE001
+                pass
+        _unlink(self.tmp)
+
+
+class PngSequenceWriter:
+    """One PNG per frame: ``pattern`` with '####' (see sequence_path)."""
+
+    def __init__(self, pattern: str | Path):
+        self.pattern = str(pattern)
+        sequence_path(self.pattern, 0)  # validates the pattern
+        self.written: list[Path] = []
+        self._tmp: Path | None = None
+
+    def write(self, frame: int, rgb: np.ndarray, **_) -> None:
+        from PIL import Image
+        final = sequence_path(self.pattern, frame)
+        self._tmp = temp_path(final)
+        Image.fromarray(rgb).save(self._tmp, format="PNG", compress_level=4)
+        os.replace(self._tmp, final)
+        self._tmp = None
+        self.written.append(final)
+
+    def close(self) -> list[Path]:
+        return self.written
+
+    def abort(self) -> None:
+        _unlink(self._tmp)
+
+
+class ExrSequenceWriter:
+    """One OpenEXR per frame: premultiplied linear RGBA half, Z float32 (metres along the
+    view axis, ``Z_EMPTY`` where nothing was drawn), optional ID uint32 (see id_names)."""
+
+    Z_EMPTY = 1e10  # Blender's convention for "no surface"
+
+    def __init__(self, pattern: str | Path, id_names: dict[int, str] | None = None):
+        import OpenEXR  # noqa: F401 (fail early when the bindings are missing)
+        self.pattern = str(pattern)
+        sequence_path(self.pattern, 0)
+        self.id_names = id_names
+        self.written: list[Path] = []
+        self._tmp: Path | None = None
+
+    def write(self, frame: int, rgb: np.ndarray = None, *, rgba: np.ndarray, depth: np.ndarray,
+              ids: np.ndarray | None = None, **_) -> None:
+        import OpenEXR
+        final = sequence_path(self.pattern, frame)
+        lin = srgb8_to_linear(rgba).astype(np.float16)
+        z = np.where(depth > 0, depth, self.Z_EMPTY).astype(np.float32)
+        channels = {"RGBA": lin, "Z": z}
+        if ids is not None:
+            channels["ID"] = np.ascontiguousarray(ids, dtype=np.uint32)
+        header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+        if ids is not None and self.id_names:
+            header["sequencerIdNames"] = ",".join(f"{k}={v}" for k, v in sorted(self.id_names.items()))
+        self._tmp = temp_path(final)
+        with OpenEXR.File(header, channels) as f:
+            f.write(str(self._tmp))
+        os.replace(self._tmp, final)
+        self._tmp = None
+        self.written.append(final)
+
+    def close(self) -> list[Path]:
+        return self.written
+
+    def abort(self) -> None:
+        _unlink(self._tmp)
+
+
+_STOP = object()
+
+
+class ThreadedWriter:
+    """Runs a writer on its own thread behind a bounded queue, so rendering and encoding
+    overlap and at most ``depth`` frames wait in memory. ``finish(item) -> kwargs`` runs
+    on the writer thread too (compositing, HUD), off the render thread."""
+
+    def __init__(self, writer, finish=None, depth: int = 3):
+        self.writer = writer
+        self.finish = finish
+        self.q: queue.Queue = queue.Queue(maxsize=depth)
+        self.error: BaseException | None = None
+        self._abort = threading.Event()
+        self.thread = threading.Thread(target=self._run, name="sequencer-writer", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            item = self.q.get()
+            if item is _STOP or self._abort.is_set():
+                return
+            if self.error is not None:
+                continue
+            try:
+                frame, payload = item
+                kwargs = self.finish(frame, payload) if self.finish else payload
+                self.writer.write(frame, **kwargs)
+            except BaseException as e:  # noqa: BLE001 (handed to the render thread)
+                self.error = e
+
+    def put(self, frame: int, payload) -> None:
+        if self.error is not None:
+            raise self.error
+        self.q.put((frame, payload))
+
+    def close(self) -> list[Path]:
+        self.q.put(_STOP)
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.writer.close()
+
+    def abort(self) -> None:
+        """Stop now: drop queued frames, stop the writer (ffmpeg is killed, which also
+        unblocks a pipe write), wait for the thread, then remove anything left over."""
+        self._abort.set()
+        try:
+            while True:
+                self.q.get_nowait()
+        except queue.Empty:
+            pass
+        self.writer.abort()
+        try:
+            self.q.put_nowait(_STOP)
+        except queue.Full:
+            pass
+        self.thread.join(timeout=30)
+        self.writer.abort()
