@@ -13,8 +13,9 @@ Frame k of the timeline shows time k / fps. Every segment covers the plan's fram
    previous segment reaches at its ``clip_end`` (the seed's spine-vector method,
    kinematics.align_on_floor). Height is never changed.
 3. Blending. Bridges are authored, so a boundary is normally a clean cut. A segment
-   with ``crossfade_frames`` N blends from the previous segment's end pose over N frames
-   (slerp, after alignment).
+   with ``crossfade_frames`` N blends over N frames from the previous segment played on
+   past its end (at its final rate, in its own alignment), so the motion carries its
+   velocity into the fade instead of freezing (slerp, after alignment).
 
 Then forward kinematics over the whole timeline, and the checks (sequencer.bakecheck).
 """
@@ -82,6 +83,7 @@ def bake(plan, clips: Mapping[str, Any], skeleton) -> Timeline:
     root_j = 0
     spine_j = skeleton.index("spine_2") if "spine_2" in skeleton.names else 1
     prev_end = None  # (rotations (J,4), root (3,)) of the pose at the previous clip_end
+    prev_play = None  # (clip, clip_end, clip frames per output frame at the end, yaw, translation)
     expected_start = 0
     for si, seg in enumerate(segments):
         s0, s1 = int(seg["start_frame"]), int(seg["end_frame"])
@@ -98,18 +100,21 @@ def bake(plan, clips: Mapping[str, Any], skeleton) -> Timeline:
             raise AssetError(f"clip {name!r} has {clip.rotations.shape[1]} joints; the skeleton has {J}")
         u = segment_clip_frames(seg)
         r, t = clip.sample(u)
+        yaw, shift = 0.0, np.zeros(3)
         if prev_end is not None:
-            r, t = _align_to(prev_end, r, t, skeleton, root_j, spine_j)
-            nf = int(seg.get("crossfade_frames", 0) or 0)
+            yaw, shift = _alignment(prev_end, r[0], t[0], skeleton, root_j, spine_j)
+            r, t = _moved(r, t, yaw, shift)
+            nf = min(int(seg.get("crossfade_frames", 0) or 0), len(u) - 1)
             if nf > 0:
+                a_rot, a_root = _played_on(prev_play, len(u))
                 w = crossfade_weights(len(u), nf)
-                a_rot = np.broadcast_to(prev_end[0], r.shape)
-                a_root = np.broadcast_to(prev_end[1], t.shape)
                 r, t = blend_poses(a_rot, a_root, r, t, w[:, None])
+                t = _lift_above_floor(skeleton, r, t, nf)
         rot[s0:s1] = r[:-1]
         root[s0:s1] = t[:-1]
         seg_idx[s0:s1] = si
         prev_end = (r[-1], t[-1])
+        prev_play = (clip, float(u[-1]), float(u[-1] - u[-2]), yaw, shift)
     if expected_start != total:
         raise AssetError(f"plan segments end at frame {expected_start}, but the plan has {total} frames")
     rot = Q.normalize(rot)
@@ -119,15 +124,36 @@ def bake(plan, clips: Mapping[str, Any], skeleton) -> Timeline:
                     segment=seg_idx, plan_json=json.dumps(pd, sort_keys=True))
 
 
-def _align_to(prev_end, r, t, skeleton, root_j, spine_j):
-    """Move a sampled segment (r (n,J,4), t (n,3)) by the floor transform that puts its
-    first pose onto prev_end."""
+def _alignment(prev_end, r0, t0, skeleton, root_j, spine_j) -> tuple[float, np.ndarray]:
+    """The floor transform (yaw, translation) that puts pose (r0 (J,4), t0 (3,)) onto
+    prev_end, by kinematics.align_on_floor."""
     pr, pt = prev_end
-    both_r = np.stack([pr, r[0]])
-    both_t = np.stack([pt, t[0]])
-    pos, wrot = forward_kinematics(skeleton, both_r, both_t)
-    yaw, tr = align_on_floor(pos[0], pos[1], root_j, spine_j,
-                             target_root_rot=wrot[0, root_j], source_root_rot=wrot[1, root_j])
+    pos, wrot = forward_kinematics(skeleton, np.stack([pr, r0]), np.stack([pt, t0]))
+    return align_on_floor(pos[0], pos[1], root_j, spine_j,
+                          target_root_rot=wrot[0, root_j], source_root_rot=wrot[1, root_j])
+
+
+def _moved(r, t, yaw, shift):
+    """A sampled track (r (n,J,4), t (n,3)) moved by a floor transform; new arrays."""
     r = r.copy()
-    r[:, 0], t = apply_floor_transform(yaw, tr, r[:, 0], t)
+    r[:, 0], t = apply_floor_transform(yaw, shift, r[:, 0], t)
     return r, t
+
+
+def _lift_above_floor(skeleton, r, t, n):
+    """Blended poses can push a limb through the floor that neither clip does: raise the
+    root of the first n frames just enough that no body surface (joint height minus its
+    radius) is below y = 0. Authored frames are left alone (the linter keeps them clean)."""
+    pos, _ = forward_kinematics(skeleton, r[:n], t[:n])
+    low = (pos[..., 1] - skeleton.radius[None, :]).min(axis=1)
+    t = t.copy()
+    t[:n, 1] += np.maximum(0.0, -low)
+    return t
+
+
+def _played_on(prev_play, n):
+    """The previous segment's clip continued for n frames past its end at its final rate,
+    in the previous segment's alignment: (rotations (n,J,4), root (n,3))."""
+    clip, u_end, du, yaw, shift = prev_play
+    r, t = clip.sample(u_end + du * np.arange(n, dtype=np.float64))
+    return _moved(r, t, yaw, shift)

@@ -17,6 +17,7 @@ from sequencer.timeline import load_timeline, save_timeline
 
 SK = load_skeleton()
 J = SK.num_joints
+H = 1.0  # root height of the fixtures: high enough that the leaning body clears the floor
 
 
 def lean_pose(n: int, lean_deg: float = 50.0) -> np.ndarray:
@@ -28,14 +29,14 @@ def lean_pose(n: int, lean_deg: float = 50.0) -> np.ndarray:
 def walk_loop(frames=10, step=0.05, yaw_deg=90.0) -> Clip:
     """A loop that walks `step` m per frame along +Z and turns yaw_deg per cycle."""
     tr = np.zeros((frames, 3))
-    tr[:, 1] = 0.6
+    tr[:, 1] = H
     tr[:, 2] = np.arange(frames) * step
     return Clip("walk", lean_pose(frames), tr, fps=30, loop=True, cycle_yaw_deg=yaw_deg,
                 cycle_translation=np.array([0, 0, frames * step]), exit_frames=(0,))
 
 
 def still_oneshot(frames=6, x=3.0) -> Clip:
-    tr = np.tile([x, 0.6, 0.0], (frames + 1, 1))
+    tr = np.tile([x, H, 0.0], (frames + 1, 1))
     return Clip("still", lean_pose(frames + 1), tr, fps=30, loop=False)
 
 
@@ -64,7 +65,7 @@ def test_frame_k_shows_clip_time_k_over_fps():
     tl = bake(plan, {"walk": clip}, SK)
     assert tl.num_frames == 20
     # frame 5: 5 frames in, 0.25 m along +Z
-    np.testing.assert_allclose(tl.root_translation[5], [0, 0.6, 0.25], atol=1e-6)
+    np.testing.assert_allclose(tl.root_translation[5], [0, H, 0.25], atol=1e-6)
 
 
 def test_loop_accumulates_its_cycle_delta():
@@ -72,10 +73,10 @@ def test_loop_accumulates_its_cycle_delta():
     plan = {"fps": 30, "frames": 21, "segments": [seg(0, 21, "walk", 0.0, 21.0)]}
     tl = bake(plan, {"walk": clip}, SK)
     # one cycle later (frame 10): at z=0.5, turned 90 degrees
-    np.testing.assert_allclose(tl.root_translation[10], [0, 0.6, 0.5], atol=1e-6)
+    np.testing.assert_allclose(tl.root_translation[10], [0, H, 0.5], atol=1e-6)
     assert np.degrees(Q.yaw_angle(tl.rotations[10, 0].astype(float))) == pytest.approx(90, abs=1e-3)
     # two cycles: second 0.5 m goes along +X
-    np.testing.assert_allclose(tl.root_translation[20], [0.5, 0.6, 0.5], atol=1e-6)
+    np.testing.assert_allclose(tl.root_translation[20], [0.5, H, 0.5], atol=1e-6)
 
 
 def test_next_segment_is_aligned_to_where_the_previous_one_ends():
@@ -84,7 +85,7 @@ def test_next_segment_is_aligned_to_where_the_previous_one_ends():
                                                   seg(10, 16, "still", 0.0, 6.0)]}
     tl = bake(plan, {"walk": walk, "still": still}, SK)
     # the walk reaches z = 0.5 at its clip_end; the still clip (authored at x=3) is moved there
-    np.testing.assert_allclose(tl.root_translation[10], [0, 0.6, 0.5], atol=1e-6)
+    np.testing.assert_allclose(tl.root_translation[10], [0, H, 0.5], atol=1e-6)
     # no jump at the boundary beyond the walk's own per-frame motion
     jump = np.linalg.norm(tl.positions[10] - tl.positions[9], axis=-1).max()
     assert jump <= 0.05 + 1e-5
@@ -96,7 +97,7 @@ def test_alignment_never_changes_height():
     high = Clip("high", high.rotations, np.asarray(high.root_translation) + [0, 0.3, 0], fps=30)
     plan = {"fps": 30, "frames": 14, "segments": [seg(0, 10, "walk", 0, 10), seg(10, 14, "high", 0, 4)]}
     tl = bake(plan, {"walk": walk, "high": high}, SK)
-    assert tl.root_translation[12, 1] == pytest.approx(0.9)
+    assert tl.root_translation[12, 1] == pytest.approx(H + 0.3)
 
 
 def test_crossfade_starts_from_previous_pose():
@@ -104,7 +105,7 @@ def test_crossfade_starts_from_previous_pose():
     other_rot = Q.identity((7, J))
     other_rot[:, 0] = Q.from_axis_angle([1, 0, 0], np.radians(50))
     other_rot[:, SK.index("knee_l")] = Q.from_axis_angle([1, 0, 0], np.radians(90))
-    other = Clip("bend", other_rot, np.tile([0, 0.6, 0], (7, 1)), fps=30)
+    other = Clip("bend", other_rot, np.tile([0, H, 0], (7, 1)), fps=30)
     plan = {"fps": 30, "frames": 16, "segments": [seg(0, 10, "walk", 0, 10),
                                                   seg(10, 16, "bend", 0, 6, crossfade_frames=4)]}
     tl = bake(plan, {"walk": walk, "bend": other}, SK)
@@ -113,6 +114,32 @@ def test_crossfade_starts_from_previous_pose():
     assert angles[0] < np.radians(30)          # still mostly the walk pose
     assert np.all(np.diff(angles[:5]) > 0)      # rising through the 4 fade frames
     assert angles[-1] == pytest.approx(np.radians(90), abs=1e-4)  # fully the new clip after the fade
+
+
+def test_crossfade_carries_the_previous_motion_on():
+    """During a fade the outgoing clip keeps playing, so the root does not stop dead."""
+    walk = walk_loop(yaw_deg=0.0, step=0.05)
+    still = still_oneshot()
+    plan = {"fps": 30, "frames": 16, "segments": [seg(0, 10, "walk", 0, 10),
+                                                  seg(10, 16, "still", 0, 6, crossfade_frames=4)]}
+    tl = bake(plan, {"walk": walk, "still": still}, SK)
+    steps = np.linalg.norm(np.diff(tl.root_translation[8:13], axis=0), axis=-1)
+    assert steps[0] == pytest.approx(0.05, abs=1e-5)        # walking up to the boundary
+    assert steps[1] == pytest.approx(0.05, abs=0.01)        # still moving into the fade
+    assert np.all(np.diff(steps[1:]) < 0)                   # then slowing to a stop
+
+
+def test_crossfade_never_pushes_the_body_through_the_floor():
+    walk = walk_loop(yaw_deg=0.0)
+    low = still_oneshot()
+    low_rot = Q.identity((7, J))
+    low_rot[:, 0] = Q.from_axis_angle([1, 0, 0], np.radians(-100))  # lying back
+    low = Clip("low", low_rot, np.tile([0, 0.12, 0], (7, 1)), fps=30)
+    plan = {"fps": 30, "frames": 16, "segments": [seg(0, 10, "walk", 0, 10),
+                                                  seg(10, 16, "low", 0, 6, crossfade_frames=5)]}
+    tl = bake(plan, {"walk": walk, "low": low}, SK)
+    surface = tl.positions[10:15, :, 1] - SK.radius[None, :]
+    assert surface.min() >= -1e-5
 
 
 def test_held_pose_segment_stays_still():
