@@ -5,13 +5,12 @@ is zero-phase (a Gaussian applied forwards and backwards in time: no lag) and th
 framing can look ahead. The follow camera's guarantee:
 
 1. The target is the joints' centroid, smoothed with a Gaussian of ``sigma_s``.
-2. The framing radius r_k is the largest distance of any joint from the *smoothed*
-   target plus ``margin_m`` (body thickness, headroom). Because it is measured from the
-   smoothed target, whatever the smoothing leaves out of the target is in the radius.
-3. r is spread by a running maximum over the Gaussian's support, then smoothed by the
-   same Gaussian, so the smoothed radius is never below any frame's r: every joint of
-   every frame lies in a sphere that the view frustum contains.
-4. The distance puts that sphere inside the narrower of the two fields of view.
+2. Each frame needs a distance d_k: the smallest at which every joint, measured from
+   the *smoothed* target and grown by ``margin_m`` (body thickness, headroom), lies in
+   the frustum. Whatever the smoothing leaves out of the target is in d_k.
+3. d is spread by a running maximum over the Gaussian's support, then smoothed by the
+   same Gaussian, so the smoothed distance is never below any frame's need: every joint
+   of every frame is in view, and the zoom breathes slowly instead of jittering.
 
 Poses are camera-to-world 4x4 matrices in the OpenGL convention (the camera looks down
 its -Z axis, +Y up), as pyrender and glTF use; Blender cameras use the same axes.
@@ -101,26 +100,34 @@ def _direction(azimuth: np.ndarray, elevation: float) -> np.ndarray:
                      ce * np.cos(azimuth)], axis=-1)
 
 
-def _fit_distance(radius: np.ndarray, yfov: float, aspect: float) -> np.ndarray:
-    half = min(yfov / 2.0, float(np.arctan(aspect * np.tan(yfov / 2.0))))
-    return np.asarray(radius) / np.sin(half)
+def _view_axes(azimuth: np.ndarray, elevation: float):
+    """(F, 3) right, up and back (towards the eye) axes of a camera at azimuth/elevation."""
+    w = _direction(azimuth, elevation)
+    right = np.stack([np.cos(azimuth), np.zeros_like(azimuth), -np.sin(azimuth)], axis=-1)
+    up = np.cross(w, right)
+    return right, up, w
 
 
-def _framing(positions: np.ndarray, sigma: float, margin_m: float, min_radius_m: float,
-             ) -> tuple[np.ndarray, np.ndarray]:
-    centroid = positions.mean(axis=1)
-    target = gaussian_smooth(centroid, sigma)
-    r = np.linalg.norm(positions - target[:, None, :], axis=-1).max(axis=1) + margin_m
-    h = max(1, int(np.ceil(3.0 * sigma)))
-    radius = gaussian_smooth(running_max(r, h), sigma)
-    return target, np.maximum(radius, min_radius_m)
+def _fit_distance(pos: np.ndarray, target: np.ndarray, azimuth: np.ndarray, elevation: float,
+                  yfov: float, aspect: float, margin_m: float) -> np.ndarray:
+    """The smallest distance per frame at which every joint (grown by margin_m) is inside
+    the frustum: a joint at depth offset w towards the camera and lateral offset x is in
+    view when d >= w + |x| / tan(half fov)."""
+    right, up, back = _view_axes(azimuth, elevation)
+    o = pos - target[:, None, :]
+    x = np.abs(np.einsum("fjc,fc->fj", o, right)) + margin_m
+    y = np.abs(np.einsum("fjc,fc->fj", o, up)) + margin_m
+    w = np.einsum("fjc,fc->fj", o, back) + margin_m
+    tv = np.tan(yfov / 2.0)
+    th = aspect * tv
+    return np.maximum(w + x / th, w + y / tv).max(axis=1)
 
 
 def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
                 yfov: float = np.radians(38.0), *, sigma_s: float = 0.6,
                 azimuth: float = np.radians(28.0), elevation: float = np.radians(11.0),
-                orbit_period_s: float = 24.0, margin_m: float = 0.22,
-                min_radius_m: float = 0.85) -> CameraPath:
+                orbit_period_s: float = 24.0, margin_m: float = 0.25,
+                min_distance_m: float = 2.0) -> CameraPath:
     """The camera for every frame of a timeline.
 
     kind      : "follow" | "orbit" | "front" | "side"
@@ -129,7 +136,7 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
     aspect    : image width / height
     yfov      : vertical field of view, radians
     follow    : fixed world azimuth (three-quarter front, from the dancer's left), the
-                zero-phase target and radius above
+                zero-phase target and distance above
     orbit     : the same framing, smoothed twice as much, turning once per orbit_period_s
     front/side: one fixed pose that frames every joint of every frame, from +Z / +X
     """
@@ -139,23 +146,27 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
     F = pos.shape[0]
     sigma = sigma_s * fps
     if kind in ("follow", "orbit"):
-        target, radius = _framing(pos, sigma if kind == "follow" else 2 * sigma,
-                                  margin_m, min_radius_m)
+        sig = sigma if kind == "follow" else 2.0 * sigma
+        target = gaussian_smooth(pos.mean(axis=1), sig)
         if kind == "follow":
             az = np.full(F, azimuth)
+            el = elevation
         else:
             az = azimuth + 2.0 * np.pi * np.arange(F) / (orbit_period_s * fps)
-        el = elevation if kind == "follow" else np.radians(16.0)
+            el = np.radians(16.0)
+        need = _fit_distance(pos, target, az, el, yfov, aspect, margin_m)
+        # spread, then smooth: the smoothed distance is never below any frame's need
+        h = max(1, int(np.ceil(3.0 * sig)))
+        dist = gaussian_smooth(running_max(need, h), sig)
     else:
         flat = pos.reshape(-1, 3)
-        lo, hi = flat.min(axis=0), flat.max(axis=0)
-        c = (lo + hi) / 2.0
-        r = float(np.linalg.norm(flat - c, axis=-1).max()) + margin_m
+        c = (flat.min(axis=0) + flat.max(axis=0)) / 2.0
         target = np.tile(c, (F, 1))
-        radius = np.full(F, max(r, min_radius_m))
         az = np.full(F, 0.0 if kind == "front" else np.pi / 2.0)
         el = np.radians(6.0)
-    dist = _fit_distance(radius, yfov, aspect)
+        need = _fit_distance(pos, target, az, el, yfov, aspect, margin_m)
+        dist = np.full(F, need.max())
+    dist = np.maximum(dist, min_distance_m)
     eye = target + dist[:, None] * _direction(az, el)
     eye[:, 1] = np.maximum(eye[:, 1], 0.25)
     zfar = float(dist.max() * 2.0 + 60.0)

@@ -1,0 +1,192 @@
+"""The offscreen renderer: formats read back, safe output, resume, determinism, errors.
+
+Frames are 160x90 so the whole file stays fast on two shared cores.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sequencer.render.camera import CAMERA_KINDS, camera_path
+from sequencer.render.hud import hud_lines, plan_segments
+from sequencer.render.testing import synthetic_timeline
+from sequencer.timeline import save_timeline
+
+ROOT = Path(__file__).resolve().parent.parent
+SIZE = (160, 90)
+
+
+@pytest.fixture(scope="module")
+def tl():
+    return synthetic_timeline(24, fps=24)
+
+
+@pytest.fixture(scope="module")
+def tl_path(tmp_path_factory, tl):
+    p = tmp_path_factory.mktemp("tl") / "syn.npz"
+    save_timeline(tl, p)
+    return p
+
+
+def _cli(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "sequencer.cli", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+# ------------------------------------------------------------------ GL-free parts
+
+def test_import_sequencer_render_spec_without_gl():
+    code = ("import sys, sequencer, sequencer.render.camera, sequencer.render.scene_spec, "
+            "sequencer.render.hud, sequencer.render.writers;"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('pyrender', 'OpenGL')];"
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+@pytest.mark.parametrize("kind", CAMERA_KINDS)
+def test_camera_keeps_every_joint_in_frame_while_travelling(kind):
+    t = synthetic_timeline(96, fps=24, travel_m=6.0)     # 6 m in 4 s: a fast travel
+    aspect = 16 / 9
+    cam = camera_path(kind, t.positions, t.fps, aspect)
+    world_to_cam = np.linalg.inv(cam.poses)
+    p = np.concatenate([t.positions, np.ones(t.positions.shape[:2] + (1,))], axis=-1)
+    c = np.einsum("fij,fkj->fki", world_to_cam, p)[..., :3]
+    assert np.all(c[..., 2] < -cam.znear)                     # in front of the camera
+    ty = np.tan(cam.yfov / 2)
+    ndc_x = c[..., 0] / (-c[..., 2] * ty * aspect)
+    ndc_y = c[..., 1] / (-c[..., 2] * ty)
+    assert np.abs(ndc_x).max() < 0.98 and np.abs(ndc_y).max() < 0.98
+
+
+def test_follow_camera_is_smooth():
+    t = synthetic_timeline(96, fps=24, travel_m=6.0)
+    eye = camera_path("follow", t.positions, t.fps, 16 / 9).poses[:, :3, 3]
+    accel = np.linalg.norm(np.diff(eye, 2, axis=0), axis=-1)
+    assert accel.max() < 0.01          # metres per frame squared: no jitter
+
+
+def test_hud_tolerates_a_plan_without_fields():
+    assert plan_segments("not json") == []
+    lines = hud_lines([{}], 0, 12, 24, 48)
+    assert lines[0] == "?" and "frame 12" in lines[-1]
+    lines = hud_lines([{"state": "drill", "kind": "limit", "limit": "drill_fatigue"}], 0, 0, 24, 1)
+    assert "drill_fatigue" in lines[1]
+
+
+# ------------------------------------------------------------------ rendering
+
+@pytest.mark.render
+def test_mp4_frame_count_and_duration_read_back(tmp_path, tl):
+    import imageio_ffmpeg
+    from sequencer.render import render_timeline
+    out = tmp_path / "a.mp4"
+    rep = render_timeline(tl, out, "mp4", size=SIZE, progress=False)
+    assert rep.paths == [out] and out.exists()
+    n, secs = imageio_ffmpeg.count_frames_and_secs(str(out))
+    assert n == tl.num_frames
+    assert secs == pytest.approx(tl.num_frames / tl.fps, abs=0.5 / tl.fps)
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".part")]
+
+
+@pytest.mark.render
+def test_exr_channels_and_dtypes_read_back(tmp_path, tl):
+    import OpenEXR
+    from sequencer.render import render_timeline
+    render_timeline(tl, tmp_path / "e.exr", "exr", size=SIZE, frames=(10, 12), progress=False)
+    files = sorted(tmp_path.glob("e.*.exr"))
+    assert [f.name for f in files] == ["e.0010.exr", "e.0011.exr"]
+    with OpenEXR.File(str(files[0]), separate_channels=True) as f:
+        ch = {k: v.pixels for k, v in f.channels().items()}
+    assert set(ch) == {"R", "G", "B", "A", "Z", "ID"}
+    assert all(ch[c].dtype == np.float16 and ch[c].shape == (90, 160) for c in "RGBA")
+    assert ch["Z"].dtype == np.float32 and ch["ID"].dtype == np.uint32
+    a = ch["A"].astype(np.float32)
+    assert a.min() >= 0 and a.max() == 1.0
+    assert np.all(ch["R"].astype(np.float32) <= a + 1e-3)       # premultiplied
+    assert (ch["ID"] >= 2).any() and (ch["ID"] == 1).any()      # dancer and stage
+    drawn = ch["Z"] < 1e9
+    assert 0.05 < ch["Z"][drawn].min() < ch["Z"][drawn].max() < 200
+
+
+@pytest.mark.render
+def test_png_frames_are_deterministic(tmp_path, tl):
+    from sequencer.render import render_timeline
+    for d in ("a", "b"):
+        render_timeline(tl, tmp_path / d / "f.png", "png", size=SIZE, frames=(5, 7),
+                        progress=False, hud=True)
+    for k in (5, 6):
+        a = (tmp_path / "a" / f"f.{k:04d}.png").read_bytes()
+        assert a == (tmp_path / "b" / f"f.{k:04d}.png").read_bytes()
+
+
+@pytest.mark.render
+def test_resume_completes_a_sequence(tmp_path, tl):
+    from sequencer.render import render_timeline
+    pat = tmp_path / "s.####.png"
+    render_timeline(tl, pat, "png", size=SIZE, frames=(0, 4), progress=False)
+    rep = render_timeline(tl, pat, "png", size=SIZE, frames=(0, 8), progress=False, resume=True)
+    assert (rep.frames, rep.skipped) == (4, 4)
+    assert sorted(p.name for p in tmp_path.glob("s.*.png")) == [f"s.{k:04d}.png" for k in range(8)]
+
+
+@pytest.mark.render
+def test_still_writes_one_png(tmp_path, tl_path):
+    out = tmp_path / "still.png"
+    r = _cli("render", tl_path, "--still", 3, "-o", out, "--size", "160x90")
+    assert r.returncode == 0, r.stderr
+    from PIL import Image
+    assert Image.open(out).size == SIZE
+    assert [p.name for p in tmp_path.iterdir()] == ["still.png"]
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("sig, fmt", [(signal.SIGINT, "mp4"), (signal.SIGTERM, "png")])
+def test_interrupted_render_leaves_no_partial_file_and_exits_130(tmp_path, sig, fmt):
+    long = tmp_path / "long.npz"
+    save_timeline(synthetic_timeline(2400, fps=24), long)
+    out = tmp_path / "out" / f"take.{fmt}"
+    proc = subprocess.Popen([sys.executable, "-m", "sequencer.cli", "render", str(long), "-o",
+                             str(out), "--size", "160x90", "--no-shadows"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline:          # wait for the first frames to be on their way
+        d = out.parent
+        if d.exists() and (any(d.glob("take.*.png")) if fmt == "png"
+                           else any(p.stat().st_size > 0 for p in d.glob(".*.part"))):
+            break
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    names = [p.name for p in out.parent.iterdir()]
+    assert not [n for n in names if n.endswith(".part")], names
+    if fmt == "mp4":
+        assert names == []
+    else:
+        assert len(names) < 2400           # stopped early, and every file is a whole frame
+        from PIL import Image
+        for p in out.parent.iterdir():
+            Image.open(p).load()
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("args", [
+    ["--size", "160"], ["--size", "0x90"], ["--size", "axb"],
+    ["--frames", "10-5"], ["--frames", "0-999"], ["--frames", "x"],
+    ["-o", "/proc/no/such/dir/x.mp4"], ["-o", "x.mov"],
+])
+def test_bad_size_frames_or_output_exit_2(tl_path, args):
+    from sequencer.cli import main
+    with pytest.raises(SystemExit) as e:
+        main(["render", str(tl_path), "--size", "160x90", *args])
+    assert e.value.code == 2
