@@ -29,7 +29,7 @@ import numpy as np
 from . import quat as Q
 from .blend import blend_poses, crossfade_weights
 from .errors import AssetError
-from .kinematics import align_on_floor, apply_floor_transform, forward_kinematics
+from .kinematics import align_on_floor, apply_floor_transform, chain_world, forward_kinematics
 from .timeline import Timeline
 
 __all__ = ["bake", "rate_profile", "segment_clip_frames"]
@@ -128,9 +128,11 @@ def _alignment(prev_end, r0, t0, skeleton, root_j, spine_j) -> tuple[float, np.n
     """The floor transform (yaw, translation) that puts pose (r0 (J,4), t0 (3,)) onto
     prev_end, by kinematics.align_on_floor."""
     pr, pt = prev_end
-    pos, wrot = forward_kinematics(skeleton, np.stack([pr, r0]), np.stack([pt, t0]))
-    return align_on_floor(pos[0], pos[1], root_j, spine_j,
-                          target_root_rot=wrot[0, root_j], source_root_rot=wrot[1, root_j])
+    rots, roots = np.stack([pr, r0]), np.stack([pt, t0])
+    spine, _ = chain_world(skeleton, rots, roots, spine_j)
+    pos = np.stack([roots, spine], axis=1)  # (2 poses, [root, spine], 3)
+    return align_on_floor(pos[0], pos[1], 0, 1,
+                          target_root_rot=rots[0, root_j], source_root_rot=rots[1, root_j])
 
 
 def _moved(r, t, yaw, shift):

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import quat as Q
 
-__all__ = ["forward_kinematics", "floor_heading", "align_on_floor", "apply_floor_transform",
+__all__ = ["forward_kinematics", "chain_world", "floor_heading", "align_on_floor", "apply_floor_transform",
            "sample_frames"]
 
 
@@ -37,6 +37,25 @@ def forward_kinematics(skeleton, rotations: np.ndarray, root_translation: np.nda
         else:
             wrot[:, j] = Q.multiply(wrot[:, p], rotations[:, j])
             pos[:, j] = pos[:, p] + Q.rotate(wrot[:, p], offsets[j])
+    return pos, wrot
+
+
+def chain_world(skeleton, rotations: np.ndarray, root_translation: np.ndarray, joint: int,
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """World position (F, 3) and rotation (F, 4) of one joint, walking only its ancestor
+    chain: much cheaper than full FK when a few poses need one joint (alignment)."""
+    chain = []
+    j = joint
+    while j >= 0:
+        chain.append(j)
+        j = int(skeleton.parents[j])
+    chain.reverse()
+    rot = np.asarray(rotations, dtype=np.float64)
+    pos = np.asarray(root_translation, dtype=np.float64)
+    wrot = rot[:, chain[0]]
+    for j in chain[1:]:
+        pos = pos + Q.rotate(wrot, skeleton.offsets[j])
+        wrot = Q.multiply(wrot, rot[:, j])
     return pos, wrot
 
 

@@ -30,8 +30,12 @@ def identity(shape: tuple[int, ...] = ()) -> np.ndarray:
 def normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4). Zero-length input becomes identity."""
     q = np.asarray(q, dtype=np.float64)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    out = np.where(n > 1e-12, q / np.where(n > 1e-12, n, 1.0), identity(q.shape[:-1]))
+    n = np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
+    bad = n < 1e-12
+    if not bad.any():
+        return q / n
+    out = q / np.where(bad, 1.0, n)
+    out[bad[..., 0]] = (1.0, 0.0, 0.0, 0.0)
     return out
 
 
@@ -65,10 +69,16 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors v (..., 3) by unit quaternions q (..., 4). Broadcasts."""
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
-    w = q[..., :1]
-    u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    w = q[..., 0]
+    x, y, z = q[..., 1], q[..., 2], q[..., 3]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    # t = 2 (u x v); v' = v + w t + u x t   (written out: np.cross is slow on small arrays)
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return np.stack([vx + w * tx + (y * tz - z * ty),
+                     vy + w * ty + (z * tx - x * tz),
+                     vz + w * tz + (x * ty - y * tx)], axis=-1)
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray | float) -> np.ndarray:
