@@ -79,6 +79,26 @@ def test_tiny_cycles_render_has_its_size_and_shows_the_dancer(tmp_path):
 
 
 @pytest.mark.bpy
+def test_exr_frame_has_the_pyrender_layout_rgba_half_and_z(tmp_path):
+    pytest.importorskip("bpy")
+    OpenEXR = pytest.importorskip("OpenEXR")
+    from sequencer.render.blender import render_timeline_bpy
+
+    paths = render_timeline_bpy(small_timeline(), tmp_path / "take.exr", fmt="exr", size=(64, 36),
+                                frames=(3, 4), samples=2, denoise=False, progress=False)
+    assert paths == [tmp_path / "take.0003.exr"]
+    with OpenEXR.File(str(paths[0]), separate_channels=True) as f:
+        ch = {n: np.array(c.pixels) for n, c in f.parts[0].channels.items()}
+    assert sorted(ch) == ["A", "B", "G", "R", "Z"]
+    assert ch["R"].dtype == np.float16 and ch["Z"].dtype == np.float32
+    assert ch["R"].shape == (36, 64)
+    sky = ch["A"] == 0                       # the film is transparent above the stage
+    assert sky.any() and (ch["Z"][sky] == np.float32(1e10)).all()
+    solid = ch["A"] > 0.999                  # (edge pixels may keep the empty depth)
+    assert solid.any() and (ch["Z"][solid] < 100).all()   # the stage is metres away
+
+
+@pytest.mark.bpy
 def test_blend_round_trip_keeps_frame_range_markers_and_joint_positions(tmp_path):
     pytest.importorskip("bpy")
     from sequencer.render.blender import export_blend

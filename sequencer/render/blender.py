@@ -18,11 +18,15 @@ axis and rotation conversion). The parent
    * ``png``: the child renders RGBA with a transparent film; the parent composites it
      over the pyrender path's background gradient (``scene.background_gradient``), so
      both engines show the same backdrop.
-   * ``mp4``: the same composited frames, encoded in this process as H.264 yuv420p,
-     CRF 18, bt709 tags, +faststart (imageio-ffmpeg), as each frame arrives.
-   * ``exr``: Blender's own OpenEXR output (half float RGBA, ZIP), scene-linear with the
-     film's alpha and no backdrop, for compositing; moved into place as it is. (Writing
-     EXR in the child keeps Blender's OpenEXR and ours in different processes.)
+   * ``mp4``: the same composited frames with the HUD, streamed as each frame arrives
+     into the project's encoder (``writers.Mp4Writer``: H.264 yuv420p, CRF 18, bt709,
+     +faststart).
+   * ``exr``: the pyrender path's layout (``writers.ExrSequenceWriter``): premultiplied
+     scene-linear RGBA half with the film's alpha and no backdrop, and Z float32 (metres
+     along the view axis, 1e10 where empty), ZIP. Blender writes a float multilayer EXR
+     in the child (Combined + Z pass); the parent reads it and rewrites it with the
+     OpenEXR bindings, so Blender's OpenEXR and ours never share a process. There is no
+     ID channel (the pyrender path's per-joint IDs) in the bpy output.
 
 Safe output: every file is written under a temporary name beside its final name and
 moved into place only when complete. Ctrl-C or SIGTERM kills the child, removes the
@@ -278,116 +282,166 @@ def _tmp_beside(path: Path, suffix: str = "") -> Path:
     return Path(tmp)
 
 
-def _composite(png_path: str, bg: np.ndarray | None) -> np.ndarray:
+def _composite(png_path: str, bg: np.ndarray) -> np.ndarray:
     """A straight-alpha RGBA PNG from Blender over the backdrop -> (H, W, 3) uint8 sRGB."""
     from PIL import Image
 
     with Image.open(png_path) as im:
         rgba = np.asarray(im.convert("RGBA"), dtype=np.float64)
-    if bg is None:
-        return rgba[..., :3].astype(np.uint8)
     a = rgba[..., 3:4] / 255.0
     out = rgba[..., :3] * a + bg.astype(np.float64) * (1.0 - a)
     return np.clip(np.round(out), 0, 255).astype(np.uint8)
 
 
-def _frame_path(out_path: Path, frame: int, single: bool) -> Path:
-    """A still writes out_path; a sequence writes <stem>_<frame:05d><suffix> beside it."""
-    if single:
-        return out_path
-    return out_path.with_name(f"{out_path.stem}_{frame:05d}{out_path.suffix}")
+def _exr_channels(path: str) -> dict:
+    """Blender's multilayer EXR -> the pyrender path's channels: RGBA (H, W, 4) half,
+    premultiplied linear, and Z (H, W) float32 metres along the view axis (1e10: empty)."""
+    import OpenEXR
+
+    with OpenEXR.File(path, separate_channels=True) as f:
+        ch = {n: np.array(c.pixels) for n, c in f.parts[0].channels.items()}
+    names = list(ch)
+
+    def find(*suffixes):
+        for sfx in suffixes:
+            for n in names:
+                if n.endswith(sfx):
+                    return ch[n]
+        raise RenderError(f"{path}: Blender's EXR has no channel {suffixes[0]!r} (has {names})")
+
+    rgba = np.stack([find(f"Combined.{c}", f".{c}") for c in "RGBA"], axis=-1)
+    z = find("Depth.Z", ".Z").astype(np.float32)
+    z = np.where(np.isfinite(z) & (z < 1e9), z, np.float32(1e10)).astype(np.float32)
+    return {"RGBA": rgba.astype(np.float16), "Z": z}
 
 
-class _Mp4Writer:
-    """H.264 yuv420p, CRF 18, bt709 tags, +faststart, into a temporary file."""
+def _write_exr(path: Path, channels: dict) -> None:
+    import OpenEXR
 
-    def __init__(self, path: Path, size, fps: int):
-        try:
-            from .writers import open_mp4_writer  # the pyrender path's encoder, when it has one
-            self._w = open_mp4_writer(path, size, fps)
-            self._mode = "project"
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with OpenEXR.File(header, channels) as f:
+        f.write(str(path))
+
+
+class _Output:
+    """Where frames go: the project's writers (sequencer.render.writers) for MP4 and
+    PNG sequences, EXR sequences in the same layout, and a still at exactly ``out``."""
+
+    def __init__(self, out: Path, fmt: str, size, fps: int, still: bool):
+        from .loop import sequence_pattern
+        from .writers import Mp4Writer, PngSequenceWriter
+
+        self.fmt, self.still, self.out = fmt, still, out
+        self.written: list[Path] = []
+        self._tmp: Path | None = None
+        self._writer = None
+        self.pattern = None
+        if still:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        elif fmt == "mp4":
+            self._writer = Mp4Writer(out, size, fps)
+        else:
+            self.pattern = sequence_pattern(out, fmt)
+            if fmt == "png":
+                self._writer = PngSequenceWriter(self.pattern)
+
+    def write(self, frame: int, rgb=None, exr=None) -> None:
+        from .writers import sequence_path
+        if self._writer is not None:
+            self._writer.write(frame, rgb)
             return
-        except (ImportError, AttributeError, TypeError):
-            pass
-        import imageio_ffmpeg
-
-        self._mode = "imageio"
-        self._gen = imageio_ffmpeg.write_frames(
-            str(path), (int(size[0]), int(size[1])), fps=fps, codec="libx264", pix_fmt_in="rgb24",
-            pix_fmt_out="yuv420p", macro_block_size=1, quality=None, ffmpeg_log_level="error",
-            output_params=["-crf", "18", "-preset", "medium", "-movflags", "+faststart",
-                           "-colorspace", "bt709", "-color_primaries", "bt709", "-color_trc", "bt709",
-                           "-color_range", "tv", "-f", "mp4"])
-        self._gen.send(None)
-
-    def write(self, rgb: np.ndarray) -> None:
-        if self._mode == "project":
-            self._w.write(rgb)
+        final = self.out if self.still else sequence_path(self.pattern, frame)
+        self._tmp = _tmp_beside(final)
+        if exr is not None:
+            _write_exr(self._tmp, exr)
         else:
-            self._gen.send(np.ascontiguousarray(rgb))
+            from PIL import Image
+            Image.fromarray(rgb).save(self._tmp, format="PNG", compress_level=4)
+        os.chmod(self._tmp, 0o644)
+        os.replace(self._tmp, final)
+        self._tmp = None
+        self.written.append(final)
 
-    def close(self) -> None:
-        if self._mode == "project":
-            self._w.close()
-        else:
-            self._gen.close()
+    def close(self) -> list[Path]:
+        if self._writer is not None:
+            return list(self._writer.close())
+        return self.written
+
+    def abort(self) -> None:
+        if self._writer is not None:
+            self._writer.abort()
+        if self._tmp is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self._tmp)
 
 
-def _progress(enabled: bool, total: int, label: str):
-    if not enabled or not sys.stderr.isatty():
-        return contextlib.nullcontext(None)
+def _progress(enabled: bool | None, total: int, label: str):
     from rich.console import Console
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeRemainingColumn)
+                               TimeElapsedColumn, TimeRemainingColumn)
 
-    return Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                    console=Console(stderr=True), transient=True)
+    console = Console(stderr=True)
+    if enabled is None:
+        enabled = console.is_terminal
+    return Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TextColumn("eta"), TimeRemainingColumn(), console=console,
+                    disable=not (enabled and console.is_terminal), transient=False)
 
 
 def _check_args(timeline, fmt, size, frames, camera, engine, samples, still):
+    from .camera import CAMERA_KINDS
+
     if engine not in ENGINES:
         raise RenderError(f"unknown engine {engine!r} (choose from {', '.join(ENGINES)})")
     if fmt not in FORMATS:
         raise RenderError(f"unknown format {fmt!r} (choose from {', '.join(FORMATS)})")
+    if camera not in CAMERA_KINDS:
+        raise RenderError(f"unknown camera {camera!r} (choose from {', '.join(CAMERA_KINDS)})")
     w, h = int(size[0]), int(size[1])
-    if w < 2 or h < 2 or w > 16384 or h > 16384:
-        raise RenderError(f"bad image size {w}x{h}")
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise RenderError(f"image size {w}x{h} is outside 16..8192 pixels")
     if fmt == "mp4" and (w % 2 or h % 2):
-        raise RenderError(f"MP4 (yuv420p) needs an even width and height, not {w}x{h}")
+        raise RenderError(f"MP4 (yuv420p) needs an even width and height, got {w}x{h}")
     if int(samples) < 1:
         raise RenderError("--samples must be at least 1")
     F = timeline.num_frames
     if F == 0:
         raise RenderError("the timeline has no frames")
     if still is not None:
+        if fmt == "mp4":
+            raise RenderError("a still is a png or exr image, not an mp4")
         k = int(still)
         if not 0 <= k < F:
-            raise RenderError(f"still frame {k} is outside the timeline [0, {F})")
+            raise RenderError(f"frame {k} is outside the timeline's 0..{F - 1}")
         return k, k + 1
     a, b = (0, F) if frames is None else (int(frames[0]), int(frames[1]))
     if not (0 <= a < b <= F):
-        raise RenderError(f"frame range [{a}, {b}) is outside the timeline [0, {F})")
+        raise RenderError(f"frame range {a}-{b} is outside the timeline's 0-{F} (half-open)")
     return a, b
 
 
 def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), frames=None,
                         camera: str = "follow", engine: str = "cycles", samples: int = 16,
-                        denoise: bool = True, progress: bool = True, still: int | None = None,
+                        denoise: bool = True, progress: bool | None = True,
+                        still: int | None = None, *, hud: bool | None = None,
                         character: bool = True) -> list[Path]:
     """Render a timeline through Blender and return the files written.
 
     timeline  : sequencer.timeline.Timeline
-    out_path  : the output file. mp4: one video. png/exr: one image for a still or a
-                one-frame range; otherwise one image per frame, <stem>_<frame:05d><suffix>
+    out_path  : the MP4 path; for png/exr a sequence pattern or path, as the pyrender
+                path takes it ('####' is the timeline frame; without it '.####' goes
+                before the extension); a still writes exactly out_path
     fmt       : "mp4" | "png" | "exr" (see the module docstring for what each holds)
-    size      : (width, height) pixels
+    size      : (width, height) pixels, 16..8192 (even for mp4)
     frames    : None (all) or a half-open range (a, b) of timeline frames
-    camera    : a camera path kind of sequencer.render.camera ("follow", "orbit", ...)
+    camera    : "follow" | "orbit" | "front" | "side" (sequencer.render.camera)
     engine    : "cycles" (CPU, no GL) | "workbench" | "eevee" (both need EGL)
-    samples   : Cycles/EEVEE samples per pixel; Workbench uses 8x AA from 8 up, else 5x
-    denoise   : Cycles only: OpenImageDenoise after sampling
-    progress  : a progress bar on stderr when it is a terminal
-    still     : a frame index: render that one frame (overrides frames)
+    samples   : Cycles/EEVEE samples per pixel; Workbench: 8x AA from 8 up, else 5x
+    denoise   : Cycles only: OpenImageDenoise after sampling (BALANCED/fast prefilter
+                under 64 samples, HIGH/accurate from 64)
+    progress  : a progress bar on stderr; None or True: only when it is a terminal
+    still     : a frame index: render that one frame to exactly out_path (png or exr)
+    hud       : draw the pyrender path's HUD; None means on for mp4 only, never on exr
     character : False renders the empty stage (tests compare the two)
 
     Raises RenderError (bad arguments, Blender failed, no GL for workbench/eevee) and
@@ -395,8 +449,11 @@ def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), 
     """
     out_path = Path(out_path)
     a, b = _check_args(timeline, fmt, size, frames, camera, engine, samples, still)
-    single = (b - a) == 1 and fmt != "mp4"
     w, h = int(size[0]), int(size[1])
+    if hud is None:
+        hud = fmt == "mp4"
+    if fmt == "exr":
+        hud = False
     job, arrays = build_job(timeline, mode="render", size=(w, h), camera=camera, engine=engine,
                             samples=samples, denoise=denoise, fmt="exr" if fmt == "exr" else "png",
                             frames=(a, b), character=character)
@@ -404,55 +461,37 @@ def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), 
     if fmt in ("png", "mp4"):
         from .scene import background_gradient
         bg = background_gradient(w, h)
-    written: list[Path] = []
-    temps: list[Path] = []
-    with contextlib.ExitStack() as stack:
-        tmpdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="sequencer-bpy-")))
-        job["out_dir"] = str(tmpdir / "frames")
-        (tmpdir / "frames").mkdir()
-        stack.enter_context(_sigterm_as_interrupt())
-        bar = stack.enter_context(_progress(progress, b - a, f"{engine} {w}x{h}"))
-        task = bar.add_task("render", total=b - a) if bar is not None else None
-        mp4 = None
-        try:
-            if fmt == "mp4":
-                tmp = _tmp_beside(out_path, ".mp4")
-                temps.append(tmp)
-                mp4 = _Mp4Writer(tmp, (w, h), timeline.fps)
+    if hud:
+        from .hud import draw_hud, hud_lines, plan_segments
+        segments = plan_segments(timeline.plan_json)
+        seg_index = np.asarray(timeline.segment)
+    out = _Output(out_path, fmt, (w, h), timeline.fps, still is not None)
+    try:
+        with contextlib.ExitStack() as stack:
+            tmpdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="sequencer-bpy-")))
+            job["out_dir"] = str(tmpdir / "frames")
+            (tmpdir / "frames").mkdir()
+            stack.enter_context(_sigterm_as_interrupt())
+            bar = stack.enter_context(_progress(progress, b - a, f"{engine} {w}x{h}"))
+            task = bar.add_task("render", total=b - a)
 
             def on_frame(frame, done, total, path):
-                if fmt == "mp4":
-                    mp4.write(_composite(path, bg))
-                    os.unlink(path)
+                if fmt == "exr":
+                    out.write(frame, exr=_exr_channels(path))
                 else:
-                    final = _frame_path(out_path, frame, single)
-                    t = _tmp_beside(final, final.suffix)
-                    temps.append(t)
-                    if fmt == "png":
-                        from PIL import Image
-                        Image.fromarray(_composite(path, bg)).save(t, format="PNG")
-                    else:
-                        os.replace(path, t)
-                    os.replace(t, final)
-                    temps.remove(t)
-                    written.append(final)
-                if bar is not None:
-                    bar.update(task, completed=done)
+                    rgb = _composite(path, bg)
+                    if hud:
+                        draw_hud(rgb, hud_lines(segments, int(seg_index[frame]), frame,
+                                                timeline.fps, timeline.num_frames))
+                    out.write(frame, rgb=rgb)
+                os.unlink(path)
+                bar.update(task, completed=done)
 
             _run_worker(job, arrays, tmpdir, on_frame, label=f"rendering with {engine}")
-            if mp4 is not None:
-                mp4.close()
-                mp4 = None
-                os.replace(temps[0], out_path)
-                temps.pop(0)
-                written.append(out_path)
-        finally:
-            if mp4 is not None:
-                with contextlib.suppress(Exception):
-                    mp4.close()
-            for t in temps:
-                with contextlib.suppress(FileNotFoundError):
-                    os.unlink(t)
+            written = out.close()
+    except BaseException:
+        out.abort()
+        raise
     if fmt != "mp4" and len(written) != b - a:
         raise RenderError(f"Blender wrote {len(written)} of {b - a} frames")
     return written

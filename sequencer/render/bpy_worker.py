@@ -385,6 +385,11 @@ def configure_engine(bpy, scene, job: dict) -> None:
             import _cycles
             if getattr(_cycles, "with_openimagedenoise", False):
                 cy.denoiser = "OPENIMAGEDENOISE"
+                # OIDN at full quality costs ~4 s a 640x360 frame on two cores, far more
+                # than a few samples; BALANCED with the fast prefilter is ~4x cheaper
+                cy.denoising_prefilter = "FAST" if cy.samples < 64 else "ACCURATE"
+                if hasattr(cy, "denoising_quality"):
+                    cy.denoising_quality = "BALANCED" if cy.samples < 64 else "HIGH"
             else:
                 say("warning", "this bpy build has no OpenImageDenoise: rendering without denoising")
                 cy.use_denoising = False
@@ -416,14 +421,16 @@ def render(bpy, scene, job: dict) -> None:
     fmt = job["fmt"]
     im = scene.render.image_settings
     if fmt == "exr":
-        im.file_format = "OPEN_EXR"
-        im.color_mode = "RGBA"
-        im.color_depth = "16"
+        # multilayer float: Combined (premultiplied linear RGBA) and the Z pass; the parent
+        # rewrites it with the pyrender path's channel layout (RGBA half, Z float)
+        im.file_format = "OPEN_EXR_MULTILAYER"
+        im.color_depth = "32"
         im.exr_codec = "ZIP"
+        bpy.context.view_layer.use_pass_z = True
     else:
         im.file_format = "PNG"
         im.color_mode = "RGBA"
-        im.color_depth = "16"
+        im.color_depth = "8"
         im.compression = 15
     scene.render.use_file_extension = True
     scene.render.filepath = str(out_dir / "frame_")
