@@ -15,6 +15,12 @@ Checks
     BRIDGE_MAX_M of the source's pose at *each* exit frame listed for that bridge, and every
     joint of its last sample within BRIDGE_MAX_M of the target's pose at ``entry_frame``.
     A direct edge (frames = 0) compares the source's exit poses with the target's entry.
+ 2b. bridge velocity: across each cut the baker makes (source exit -> bridge, bridge ->
+    target entry, and source exit -> target entry for a direct edge) the step after the
+    cut matches the step before it (``measures.step_mismatch``, after floor alignment,
+    at the bridge's frame rate) within BRIDGE_VELOCITY_MAX_M per joint, plus the natural
+    step change of the clip that plays on through the cut (the source at its exit, the
+    target at its entry; 0 where a one-shot has no frame beyond the cut).
  3. planted effectors (per frame, as the clip declares): surface gap |y - radius| <=
     PLANT_MAX_HEIGHT_M; horizontal slide between consecutive planted frames <=
     PLANT_MAX_SLIDE_M (position-based, so the crown may pivot; loops include the seam
@@ -47,7 +53,7 @@ from .skeleton import ASSETS_DIR
 __all__ = [
     "lint_library", "lint_clip", "LintReport", "ClipRow", "Band", "load_bands",
     "load_available_clips", "DEFAULT_BANDS_PATH", "SEAM_RATIO", "SEAM_PERCENTILE",
-    "SEAM_FLOOR_M", "BRIDGE_MAX_M", "PLANT_MAX_HEIGHT_M", "PLANT_MAX_SLIDE_M",
+    "SEAM_FLOOR_M", "BRIDGE_MAX_M", "BRIDGE_VELOCITY_MAX_M", "PLANT_MAX_HEIGHT_M", "PLANT_MAX_SLIDE_M",
     "FLOOR_MAX_DEPTH_M", "HYPEREXTENSION_MAX_DEG", "QUAT_NORM_TOL", "HINGES",
 ]
 
@@ -58,6 +64,7 @@ SEAM_RATIO = 1.5                # x the clip's per-frame joint motion percentile
 SEAM_PERCENTILE = 95.0
 SEAM_FLOOR_M = 0.001            # an almost still loop may still jump 1 mm at its seam
 BRIDGE_MAX_M = 0.02             # per joint, after floor alignment
+BRIDGE_VELOCITY_MAX_M = 0.02    # per joint per frame: step mismatch across a cut
 PLANT_MAX_HEIGHT_M = 0.03       # |y - radius| of a planted effector
 PLANT_MAX_SLIDE_M = 0.01        # per frame, horizontal
 FLOOR_MAX_DEPTH_M = 0.02        # body surface below y = 0
@@ -153,6 +160,7 @@ class ClipRow:
     seam_cm: float | None = None
     seam_limit_cm: float | None = None
     bridge_cm: float | None = None
+    velocity_cm: float | None = None   # worst step mismatch beyond the natural change
     plant_gap_cm: float | None = None
     slide_cm: float | None = None
     floor_cm: float = 0.0
@@ -188,6 +196,7 @@ class LintReport:
         t = Table(title="library lint", show_lines=False)
         for col, just in [("clip", "left"), ("role", "left"), ("n", "right"), ("fps", "right"),
                           ("seam cm (limit)", "right"), ("bridge cm", "right"),
+                          ("Δstep cm", "right"),
                           ("plant gap cm", "right"), ("slide cm/fr", "right"),
                           ("floor cm", "right"), ("hyperext °", "right"), ("yaw rev/s", "right"),
                           ("band", "left"), ("air cm (fr)", "right"), ("viol.", "right")]:
@@ -196,6 +205,7 @@ class LintReport:
             seam = "-" if r.seam_cm is None else f"{r.seam_cm:.2f} ({r.seam_limit_cm:.2f})"
             viol = f"[red]{r.violations}[/red]" if r.violations else "[green]0[/green]"
             t.add_row(r.clip, r.role, str(r.samples), f"{r.fps:g}", seam, f(r.bridge_cm),
+                      f(r.velocity_cm),
                       f(r.plant_gap_cm), f(r.slide_cm), f(r.floor_cm), f(r.hyper_deg, "{:.1f}"),
                       f(r.yaw_rev_s, "{:.3f}"), r.band,
                       f"{r.air_cm:.1f} ({r.air_frames})" if r.air_frames else "-", viol)
@@ -303,6 +313,86 @@ def _pose(clip, skeleton, frame):
     t = clip.root_translation[frame:frame + 1]
     p, w = forward_kinematics(skeleton, r, t)
     return p[0], w[0, 0]
+
+
+def _sample_pose(clip, skeleton, frame: float):
+    """(positions (J, 3), root rotation (4,), exists) at a fractional clip frame; a loop
+    wraps (cycle delta included), a one-shot clamps and says whether the frame exists."""
+    r, t = clip.sample(np.array([float(frame)]))
+    p, w = forward_kinematics(skeleton, r, t)
+    exists = clip.loop or (-1e-9 <= frame <= clip.num_frames - 1 + 1e-9)
+    return p[0], w[0, 0], exists
+
+
+def _cut_velocity(before, after, before_frame, after_frame, fps, skeleton, spine, label,
+                  frame, what, natural_from):
+    """Step mismatch (J,) across one cut and the violation records. ``before`` plays up to
+    its ``before_frame``, ``after`` starts at ``after_frame``; steps are one frame at
+    ``fps`` (converted to each clip's own fps). ``natural_from`` is "before" or "after":
+    the clip whose own step change is allowed on top of BRIDGE_VELOCITY_MAX_M."""
+    rb = before.fps / fps
+    ra = after.fps / fps
+    bp, bw, _ = _sample_pose(before, skeleton, before_frame - rb)
+    bc, bcw, _ = _sample_pose(before, skeleton, before_frame)
+    ac, acw, _ = _sample_pose(after, skeleton, after_frame)
+    an, _, an_ok = _sample_pose(after, skeleton, after_frame + ra)
+    mis = M.step_mismatch(bp, bc, ac, an, 0, spine, bcw, acw)
+    if natural_from == "before":
+        nx, _, ok = _sample_pose(before, skeleton, before_frame + rb)
+        nat = M.natural_step_change(bp, bc, nx) if ok else np.zeros_like(mis)
+    else:
+        pv, _, ok = _sample_pose(after, skeleton, after_frame - ra)
+        nat = M.natural_step_change(pv, ac, an) if ok and an_ok else np.zeros_like(mis)
+    excess = mis - nat
+    recs = []
+    j = int(np.argmax(excess))
+    if excess[j] > BRIDGE_VELOCITY_MAX_M:
+        recs.append(M.Violation("bridge.velocity", label, frame, skeleton.names[j],
+                                float(mis[j]) * 100, (BRIDGE_VELOCITY_MAX_M + float(nat[j])) * 100,
+                                "cm/frame", f"{what}: the step changes across the cut "
+                                f"(allowed: {BRIDGE_VELOCITY_MAX_M * 100:.0f} cm + the clip's own "
+                                f"change {nat[j] * 100:.2f} cm)"))
+    return float(max(excess.max(), 0.0)), recs
+
+
+def _bridge_velocities(library, clips, skeleton, rows) -> list[M.Violation]:
+    out: list[M.Violation] = []
+    names = skeleton.names
+    spine = skeleton.index(SPINE_JOINT) if SPINE_JOINT in names else min(1, len(names) - 1)
+    for b in library.bridges:
+        src, dst = library.states.get(b.src), library.states.get(b.dst)
+        if src is None or dst is None:
+            continue
+        sc, dc = clips.get(src.clip), clips.get(dst.clip)
+        if sc is None or dc is None or not 0 <= b.entry_frame < dc.num_frames:
+            continue
+        bc = None if b.is_direct else clips.get(b.clip)
+        if not b.is_direct and bc is None:
+            continue
+        worst = 0.0
+        for f in b.exit_frames:
+            if not 0 <= f < sc.num_frames + (1 if sc.loop else 0):
+                continue
+            if b.is_direct:
+                nat = "before" if sc.loop or f < sc.num_frames - 1 else "after"
+                w, r = _cut_velocity(sc, dc, f, b.entry_frame, b.fps, skeleton, spine, b.name, f,
+                                     f"{b.src} exit frame {f} -> {b.dst} entry frame {b.entry_frame}", nat)
+            else:
+                w, r = _cut_velocity(sc, bc, f, 0, bc.fps, skeleton, spine, bc.name, 0,
+                                     f"first step vs {b.src}'s step into exit frame {f}", "before")
+            worst = max(worst, w)
+            out += r
+        if bc is not None:
+            w, r = _cut_velocity(bc, dc, bc.num_frames - 1, b.entry_frame, bc.fps, skeleton, spine,
+                                 bc.name, bc.num_frames - 1,
+                                 f"last step vs {b.dst}'s step out of entry frame {b.entry_frame}",
+                                 "after")
+            worst = max(worst, w)
+            out += r
+        row = rows.get(b.clip) if not b.is_direct else rows.get(src.clip)
+        if row is not None:
+            row.velocity_cm = max(row.velocity_cm or 0.0, worst * 100)
+    return out
 
 
 def _graph(library, clips, skeleton) -> list[M.Violation]:
@@ -450,6 +540,7 @@ def lint_library(library, clips: Mapping[str, object], skeleton,
         report.rows.append(row)
         report.violations += recs
     bridge_recs = _bridge_endpoints(library, clips, skeleton, rows)
+    bridge_recs += _bridge_velocities(library, clips, skeleton, rows)
     for v in bridge_recs:
         if v.clip in rows:
             rows[v.clip].violations += 1

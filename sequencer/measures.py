@@ -38,6 +38,14 @@ Definitions
                              straight, theta < 0 is bending past straight the wrong way.
                              hyperextension = max(0, -theta). A sideways bend (plane
                              normal perpendicular to a) contributes nothing.
+    step mismatch            velocity continuity across a cut from clip A to clip B, where
+                             B's first pose is A's last (up to a floor transform): B is put
+                             onto A at the cut (``align_on_floor``), then per joint
+                             |R (b[1] - b[0]) - (a[0] - a[-1])|: B's first step against the
+                             step A took into the cut, metres per frame, (J,).
+    natural step change      |p[+1] - 2 p[0] + p[-1]|: how much a clip's own step changes
+                             from one frame to the next at a frame (its acceleration), (J,);
+                             a cut may change the step by this much plus the allowance.
     yaw rate                 heading per pose (``kinematics.floor_heading``), unwrapped
                              over a loop's F frames *plus* the following sample (frame 0
                              moved by the cycle delta), so the whole-turn count inside the
@@ -55,7 +63,7 @@ from . import quat as Q
 
 __all__ = [
     "Violation", "joint_motion", "motion_percentile", "seam_error", "pose_distance",
-    "effector_height", "effector_slide", "floor_penetration", "lowest_surface", "hinge_angles",
+    "step_mismatch", "natural_step_change", "effector_height", "effector_slide", "floor_penetration", "lowest_surface", "hinge_angles",
     "hyperextension", "headings", "yaw_rate", "quat_norm_error", "nonfinite_frames",
     "runs", "seam_violations", "pose_violations", "planted_violations", "floor_violations",
     "hyperextension_violations", "quat_violations",
@@ -66,8 +74,9 @@ __all__ = [
 class Violation:
     """One failed measurement.
 
-    check  : which check ("seam", "bridge", "plant.height", "plant.slide", "floor",
-             "hyperextension", "speed", "graph", "data")
+    check  : which check ("seam", "bridge", "bridge.velocity", "plant.height",
+             "plant.slide", "floor", "grounded", "contact", "hyperextension", "speed",
+             "graph", "data")
     clip   : clip (or state / bridge) name; "" when the kernel was given none
     frame  : the worst frame of the run (None when not tied to a frame)
     joint  : joint name (None when not tied to a joint)
@@ -145,6 +154,33 @@ def pose_distance(target: np.ndarray, source: np.ndarray, root: int = 0, spine: 
     yaw, t = align_on_floor(target, source, root, spine, target_root_rot, source_root_rot)
     moved = Q.rotate(Q.yaw_quat(yaw), source) + t
     return np.linalg.norm(moved - target, axis=-1)
+
+
+def step_mismatch(before_prev: np.ndarray, before_cut: np.ndarray, after_cut: np.ndarray,
+                  after_next: np.ndarray, root: int = 0, spine: int = 1,
+                  before_root_rot: np.ndarray | None = None,
+                  after_root_rot: np.ndarray | None = None) -> np.ndarray:
+    """Velocity mismatch across a cut, (J,) metres per frame (see the module docstring).
+
+    before_prev, before_cut : (J, 3) the last step of the clip shown up to the cut
+    after_cut, after_next   : (J, 3) the first step of the clip shown after it; its first
+                              pose matches ``before_cut`` up to a floor transform
+    The floor transform (yaw) that puts ``after_cut`` onto ``before_cut`` turns the after
+    step into the before clip's frame; translation does not change a step."""
+    from .kinematics import align_on_floor
+    a0 = np.asarray(before_prev, dtype=np.float64)
+    a1 = np.asarray(before_cut, dtype=np.float64)
+    b0 = np.asarray(after_cut, dtype=np.float64)
+    b1 = np.asarray(after_next, dtype=np.float64)
+    yaw, _ = align_on_floor(a1, b0, root, spine, before_root_rot, after_root_rot)
+    step_b = Q.rotate(Q.yaw_quat(yaw), b1 - b0)
+    return np.linalg.norm(step_b - (a1 - a0), axis=-1)
+
+
+def natural_step_change(prev: np.ndarray, cur: np.ndarray, nxt: np.ndarray) -> np.ndarray:
+    """A clip's own change of step at a frame, |nxt - 2 cur + prev|, (J,) metres/frame."""
+    return np.linalg.norm(np.asarray(nxt, float) - 2 * np.asarray(cur, float)
+                          + np.asarray(prev, float), axis=-1)
 
 
 def effector_height(positions: np.ndarray, radius: np.ndarray, joints: Sequence[int]) -> np.ndarray:

@@ -208,7 +208,9 @@ from = "spin"
 to = "stand"
 frames = 0
 """
-BANDS = {"spin": L.Band(0.9, 1.1, "test"), "stand": L.Band(None, None, "none")}
+# the synthetic spin turns slowly (1 degree a frame) so that cutting between it and the
+# still stand keeps the step within the bridge-velocity allowance
+BANDS = {"spin": L.Band(0.05, 0.12, "test"), "stand": L.Band(None, None, "none")}
 
 
 def library(tmp_path, text=MANIFEST):
@@ -219,7 +221,7 @@ def library(tmp_path, text=MANIFEST):
 
 def good_clips():
     return {"stand": rest_clip("stand", 10, loop=True, contacts=feet(10)),
-            "spin": spin_clip(),
+            "spin": spin_clip(deg_per_frame=1.0),
             "stand.to.spin": rest_clip("stand.to.spin", 5)}
 
 
@@ -291,6 +293,54 @@ def test_direct_edge_with_mismatched_poses_is_flagged(tmp_path):
     assert direct and {v.check for v in direct} == {"bridge"}
 
 
+def test_bridge_that_starts_still_out_of_a_moving_source_is_flagged(tmp_path):
+    clips = good_clips()
+    s = clips["stand"]
+    rot = s.rotations.copy()
+    # stand swings the left arm 10 degrees a frame through its exit frame 0 (palm ~14 cm a
+    # frame); the still bridge stops it dead
+    ang = np.radians(10.0) * np.sin(2 * np.pi * np.arange(10) / 10) * 10 / (2 * np.pi)
+    rot[:, SK.index("shoulder_l")] = Q.from_axis_angle(np.array([0, 0, 1.0]), ang)
+    clips["stand"] = edit(s, rot)
+    b = clips["stand.to.spin"]
+    br = b.rotations.copy()
+    br[:, SK.index("shoulder_l")] = rot[0, SK.index("shoulder_l")]   # ends still match
+    clips["stand.to.spin"] = edit(b, br)
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    vel = [v for v in rep.violations if v.check == "bridge.velocity"]
+    assert vel and vel[0].clip == "stand.to.spin" and vel[0].frame == 0
+    assert vel[0].joint in ("palm_l", "wrist_l") and vel[0].unit == "cm/frame"
+    assert not [v for v in rep.violations if v.check == "bridge"]   # the poses do match
+    assert rep.rows[2].velocity_cm > 2.0
+
+
+def test_bridge_that_carries_the_source_motion_on_passes(tmp_path):
+    clips = good_clips()
+    s = clips["stand"]
+    rot = s.rotations.copy()
+    ang = np.radians(2.0) * np.arange(10)           # a steady 2 degrees a frame
+    rot[:, SK.index("shoulder_l")] = Q.from_axis_angle(np.array([0, 0, 1.0]), ang)
+    clips["stand"] = edit(s, rot)
+    b = clips["stand.to.spin"]
+    br = b.rotations.copy()
+    # the bridge plays the swing on for a frame, then eases it back (ends: the real poses)
+    a = np.radians(2.0) * np.array([0.0, 1.0, 1.6, 1.0, 0.0])
+    br[:, SK.index("shoulder_l")] = Q.from_axis_angle(np.array([0, 0, 1.0]), a)
+    clips["stand.to.spin"] = edit(b, br)
+    rep = L.lint_library(library(tmp_path), clips, SK, BANDS)
+    first = [v for v in rep.violations
+             if v.check == "bridge.velocity" and v.clip == "stand.to.spin" and v.frame == 0]
+    assert not first, rep.format()
+
+
+def test_direct_edge_from_a_fast_spin_to_a_still_pose_is_flagged(tmp_path):
+    clips = good_clips()
+    clips["spin"] = spin_clip(deg_per_frame=12.0)    # palms ~17 cm a frame
+    rep = L.lint_library(library(tmp_path), clips, SK, {**BANDS, "spin": L.Band(0.9, 1.1)})
+    vel = {v.clip for v in rep.violations if v.check == "bridge.velocity"}
+    assert vel == {"spin->stand", "stand.to.spin"}
+
+
 def test_missing_clip_is_flagged(tmp_path):
     clips = good_clips()
     del clips["stand.to.spin"]
@@ -352,7 +402,7 @@ def test_report_prints_a_row_per_clip_and_each_violation(tmp_path):
 def write_library(tmp_path, clips):
     tmp_path.mkdir(parents=True, exist_ok=True)
     (tmp_path / "library.toml").write_text(MANIFEST)
-    (tmp_path / "lint_bands.toml").write_text('[spin]\nrev_per_s = [0.9, 1.1]\n')
+    (tmp_path / "lint_bands.toml").write_text('[spin]\nrev_per_s = [0.05, 0.12]\n')
     d = tmp_path / "clips" / "built"
     d.mkdir(parents=True)
     for name, c in clips.items():

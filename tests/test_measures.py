@@ -270,3 +270,25 @@ def test_lowest_surface_is_the_lowest_joint_minus_its_radius():
     p = still(2, 2, y=0.5)
     p[1, 1, 1] = 0.10
     np.testing.assert_allclose(M.lowest_surface(p, np.array([0.1, 0.05])), [0.4, 0.05])
+
+
+def test_step_mismatch_is_zero_for_the_same_motion_yawed_and_moved_on_the_floor():
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(3, 5, 3))
+    a[..., 1] = np.abs(a[..., 1])
+    q = Q.yaw_quat(0.7)
+    b = Q.rotate(q, a[1:]) + np.array([2.0, 0.0, -1.0])     # b[0] is a[1] moved, b[1] a[2]
+    m = M.step_mismatch(a[0], a[1], b[0], b[1], 0, 1)
+    np.testing.assert_allclose(m, M.natural_step_change(a[0], a[1], a[2]), atol=1e-9)
+
+
+def test_step_mismatch_of_a_joint_that_stops_dead_is_its_step():
+    p0 = np.zeros((3, 3)); p0[1] = [0, 1, 0]; p0[2] = [0.5, 1, 0]
+    p1 = p0.copy(); p1[2] += [0.05, 0, 0]                   # joint 2 moves 5 cm a frame
+    m = M.step_mismatch(p0, p1, p1, p1, 0, 1)               # then holds still
+    assert m[2] == pytest.approx(0.05) and m[0] == pytest.approx(0.0)
+
+
+def test_natural_step_change_is_the_second_difference():
+    p = np.array([[[0.0, 0, 0]], [[1.0, 0, 0]], [[3.0, 0, 0]]])
+    assert M.natural_step_change(p[0], p[1], p[2])[0] == pytest.approx(1.0)

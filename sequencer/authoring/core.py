@@ -12,10 +12,11 @@ from scipy.interpolate import CubicSpline, PchipInterpolator
 from .. import quat as Q
 from ..clip import Clip
 from ..errors import AssetError
-from ..kinematics import forward_kinematics, floor_heading
+from ..kinematics import align_on_floor, apply_floor_transform, forward_kinematics, floor_heading
 from .ik import CHAINS, HINGE_AXIS, two_bone
 
-__all__ = ["build_keyed", "build_bridge", "detect_contacts", "EFFECTORS", "pose_at"]
+__all__ = ["build_keyed", "build_bridge", "detect_contacts", "EFFECTORS", "pose_at",
+           "smootherstep", "slerp_continuous", "ground", "airborne_mask"]
 
 # effectors whose floor contact a clip declares (auto-detected from the built motion)
 EFFECTORS = ("crown", "palm_l", "palm_r", "foot_l", "foot_r", "toe_l", "toe_r",
@@ -54,7 +55,11 @@ def interp(keys: list[tuple[float, np.ndarray]], n: int, period: int | None,
         yy = np.vstack([y, y[:1]])
         cs = CubicSpline(xx, yy, bc_type="periodic", axis=0)
         return cs(x[0] + np.mod(t - x[0], period))
-    pc = PchipInterpolator(x, y, axis=0)
+    # flat at both ends (guard keys repeat the end values): a one-shot starts and ends at
+    # rest, so a bridge's still pre-roll or play-on meets it without a velocity jump
+    xx = np.concatenate([[x[0] - 1.0], x, [x[-1] + 1.0]])
+    yy = np.vstack([y[:1], y, y[-1:]])
+    pc = PchipInterpolator(xx, yy, axis=0)
     return pc(np.clip(t, x[0], x[-1]))
 
 
@@ -314,14 +319,107 @@ def _heading(skel, rot, root_t):
     return float(floor_heading(pos, 0, skel.index(SPINE_JOINT), wrot[:, 0])[0])
 
 
-def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
-    """A bridge (or a one-shot that starts and ends on other clips' poses).
+def smootherstep(u: np.ndarray) -> np.ndarray:
+    """C2 ease 6u^5 - 15u^4 + 10u^3 on [0, 1]: zero first and second derivative at both ends."""
+    u = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    return u * u * u * (u * (6.0 * u - 15.0) + 10.0)
 
-    The first sample is ``from`` clip's pose at its frame, unchanged; the last sample is
-    ``to`` clip's pose at its frame, moved on the floor (yaw + translation) relative to
-    the source's heading by ``place``; every joint is slerped between them on a
-    smoothstep, shaped by additive offset keys (zero at both ends), lifted where the body
-    would go through the floor, and limbs can be locked where they stand (IK)."""
+
+def slerp_continuous(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Slerp (F, J, 4) tracks q0 -> q1 by weights (F,), along an arc that stays continuous
+    over the frames: the per-frame difference q1 q0^-1 keeps its hemisphere from frame to
+    frame (the short arc at the frame where w is nearest 0.5), so two tracks that turn
+    against each other never flip to the other way round mid-blend."""
+    d = Q.multiply(q1, Q.inverse(q0))
+    F = d.shape[0]
+    if F > 1:
+        s = np.sign(np.sum(d[1:] * d[:-1], axis=-1))
+        s[s == 0] = 1.0
+        sign = np.concatenate([np.ones((1,) + s.shape[1:]), np.cumprod(s, axis=0)], axis=0)
+        d = d * sign[..., None]
+    mid = int(np.argmin(np.abs(np.asarray(w, float) - 0.5)))
+    d = d * np.where(d[mid:mid + 1, :, 0:1] < 0, -1.0, 1.0)
+    half = np.arccos(np.clip(d[..., 0], -1.0, 1.0))           # (F, J) half angle, 0..pi
+    ax = d[..., 1:]
+    axn = np.linalg.norm(ax, axis=-1, keepdims=True)
+    ax = np.where(axn > 1e-12, ax / np.where(axn > 1e-12, axn, 1.0), np.array([1.0, 0.0, 0.0]))
+    part = Q.from_axis_angle(ax, 2.0 * half * np.asarray(w, float)[:, None])
+    return Q.normalize(Q.multiply(part, q0))
+
+
+def _contact_track(clip: Clip, eff: str, frames: np.ndarray) -> np.ndarray:
+    """(n,) bool: the clip's contact flag for ``eff`` at (rounded) clip frames; loops wrap,
+    one-shots clamp."""
+    m = clip.contacts.get(eff)
+    if m is None:
+        return np.zeros(len(frames), bool)
+    f = np.round(frames).astype(np.int64)
+    f = np.mod(f, clip.num_frames) if clip.loop else np.clip(f, 0, clip.num_frames - 1)
+    return np.asarray(m, bool)[f]
+
+
+def _run_length(mask: np.ndarray) -> int:
+    """Length of the leading run of True in a (n,) mask."""
+    return int(np.argmin(mask)) if not mask.all() else len(mask)
+
+
+def _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd) -> dict:
+    """IK goals that keep a hand or foot where the source had it planted, for as long as
+    the source (played on) keeps it planted, and where the target will have it planted,
+    for as long as the target (pre-rolled) already has it; eased in and out over 4 frames.
+    Where both hold the same limb, the goal moves from the source's spot to the target's
+    on the blend weight."""
+    goals = {}
+    tt = np.arange(n)
+    for chain, (u, m, e, tip) in CHAINS.items():
+        Ls = _run_length(_contact_track(S, tip, fs))
+        Ld = _run_length(_contact_track(D, tip, fd)[::-1])
+        if Ls == 0 and Ld == 0:
+            continue
+        ti, ei = skel.index(tip), skel.index(e)
+        a_s = smooth_weight(n, -2.0 * n, Ls - 1, 4.0, None) if Ls else np.zeros(n)
+        a_d = smooth_weight(n, frames - Ld + 1, 3.0 * n, 4.0, None) if Ld else np.zeros(n)
+        if Ls and not Ld:    # only the source plants it: let go as the blend leaves it
+            a_s = a_s * (1.0 - smootherstep((w - 0.3) / 0.5))
+        if Ld and not Ls:    # only the target plants it: put it down as the blend arrives
+            a_d = a_d * smootherstep((w - 0.2) / 0.5)
+        i_s = np.minimum(tt, max(Ls - 1, 0))
+        i_d = np.maximum(tt, min(frames - Ld + 1, frames))
+        mix = a_d * w / np.maximum(a_s * (1 - w) + a_d * w, 1e-12)
+        tip_goal = ps[i_s, ti] * (1 - mix[:, None]) + pd[i_d, ti] * mix[:, None]
+        end_goal = Q.slerp(ws[i_s, ei], wd[i_d, ei], mix)
+        goals[chain] = dict(tip=tip_goal, end_world=end_goal, pole=None,
+                            weight=np.maximum(a_s, a_d))
+    return goals
+
+
+def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
+    """A bridge (or a one-shot that starts and ends on other clips' poses), built the
+    motion-graph way so that both position and velocity carry across its ends.
+
+    With T = ``frames`` and t = 0..T (bridge frames, converted to each clip's own fps):
+
+    1. source played on: the ``from`` clip sampled at exit + t (a loop wraps with its
+       cycle delta, root motion included; a one-shot clamps at its last frame);
+    2. target pre-rolled: the ``to`` clip sampled at entry - (T - t) (loops wrap back
+       with the delta; one-shots clamp at their first frame), moved on the floor so its
+       entry pose sits on the source's pose at exit + T (``kinematics.align_on_floor``;
+       ``anchor`` puts that joint, e.g. the crown, on the source's instead of the root),
+       then by ``place`` (extra yaw about the target's root, offset in the source's
+       heading);
+    3. pose(t) = slerp(source, target, w(t)) per joint, root lerped, with w a C2
+       smootherstep (or the ``blend`` keys' curve, flat at both ends);
+    4. additive offset keys (zero at both ends, flat there too);
+    5. ``anchor``: the root moves so that joint stays where the source had it;
+    6. grounded: the root height follows the lowest body surface so something stays on
+       the floor (the ends' own clearance is kept; ``airborne`` frames are only lifted);
+    7. plants carried: a hand or foot the source keeps planted past its exit, or the
+       target already has planted before its entry, holds its spot (two-bone IK), plus
+       explicit ``lock`` tables;
+    8. the ends are set to the two clips' poses exactly.
+
+    Since the source keeps moving at t = 0 and the target is already moving at t = T, and
+    w has zero slope at both ends, the first and last steps equal the clips' own steps."""
     frames = int(spec["frames"])
     fps = float(spec.get("fps", 30))
     n = frames + 1
@@ -329,30 +427,43 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
     for s in (src, dst):
         if s["clip"] not in clips:
             raise AssetError(f"{where}: clip {s['clip']!r} is not built yet (order in build)")
-    r0, t0 = pose_at(clips[src["clip"]], int(src["frame"]))
-    r1, t1 = pose_at(clips[dst["clip"]], int(dst["frame"]))
-    h0 = _heading(skel, r0, t0)
-    h1 = _heading(skel, r1, t1)
+    S, D = clips[src["clip"]], clips[dst["clip"]]
+    tt = np.arange(n, dtype=np.float64)
+    fs = float(src["frame"]) + tt * (S.fps / fps)
+    fd = float(dst["frame"]) - (frames - tt) * (D.fps / fps)
+    rs, ts = S.sample(fs)
+    rd, td = D.sample(fd)
+    rs, rd = Q.normalize(rs), Q.normalize(rd)
+    ps, ws = forward_kinematics(skel, rs, ts)
+    pd, wd = forward_kinematics(skel, rd, td)
+    sp = skel.index(SPINE_JOINT)
+    yaw, shift = align_on_floor(ps[-1], pd[-1], 0, sp, ws[-1, 0], wd[-1, 0])
+    rd = rd.copy()
+    rd[:, 0], td = apply_floor_transform(yaw, shift, rd[:, 0], td)
     place = spec.get("place", {})
-    yaw = h0 - h1 + np.radians(float(place.get("yaw", 0.0)))
-    dq = Q.yaw_quat(yaw)
-    r1 = r1.copy()
-    r1[0] = Q.multiply(dq, r1[0])
-    t1 = Q.rotate(dq, t1)
-    off = np.asarray(place.get("offset", [0.0, 0.0]), float)   # in the source's heading frame
-    want = t0[[0, 2]] + Q.rotate(Q.yaw_quat(h0), np.array([off[0], 0.0, off[1]]))[[0, 2]]
-    t1[0] += want[0] - t1[0]
-    t1[2] += want[1] - t1[2]
-    u = np.arange(n) / frames
-    period = None
-    kb = [(0.0, np.zeros(1)), (float(frames), np.ones(1))]
-    kb += [(float(k["frame"]), np.array([float(k["blend"])])) for k in spec.get("key", []) if "blend" in k]
-    s = interp(kb, n, None, f"{where}: blend") [:, 0] if len(kb) > 2 else u * u * (3 - 2 * u)
-    J = skel.num_joints
-    rot = Q.slerp(np.broadcast_to(r0, (n, J, 4)), np.broadcast_to(r1, (n, J, 4)),
-                  np.broadcast_to(s[:, None], (n, J)))
-    root_t = t0[None] * (1 - s[:, None]) + t1[None] * s[:, None]
-    # additive offsets, zero at both ends
+    pyaw = np.radians(float(place.get("yaw", 0.0)))
+    off = np.asarray(place.get("offset", [0.0, 0.0]), float)
+    h_end = _heading(skel, rs[-1], ts[-1])
+    c = np.array([td[-1, 0], 0.0, td[-1, 2]])
+    move = Q.rotate(Q.yaw_quat(h_end), np.array([off[0], 0.0, off[1]]))
+    rd[:, 0] = Q.multiply(Q.yaw_quat(pyaw), rd[:, 0])
+    td = Q.rotate(Q.yaw_quat(pyaw), td - c) + c + move
+    if "anchor" in spec:
+        aj = skel.index(spec["anchor"])
+        pd_ = forward_kinematics(skel, rd[-1:], td[-1:])[0][0, aj]
+        td = td + (ps[-1, aj] - pd_) * np.array([1.0, 0.0, 1.0])
+    pd, wd = forward_kinematics(skel, rd, td)
+    # the blend weight
+    kb = [(float(k["frame"]), np.array([float(k["blend"])])) for k in spec.get("key", []) if "blend" in k]
+    if kb:
+        kb += [(-1.0, np.zeros(1)), (0.0, np.zeros(1)), (float(frames), np.ones(1)),
+               (float(frames + 1), np.ones(1))]
+        w = np.clip(PchipInterpolator(*map(np.array, zip(*sorted([(x, v[0]) for x, v in kb]))))(tt), 0, 1)
+    else:
+        w = smootherstep(tt / frames)
+    rot = slerp_continuous(rs, rd, w)
+    root_t = ts * (1 - w[:, None]) + td * w[:, None]
+    # additive offsets, zero (and flat) at both ends, in the source's heading at its exit
     chans: dict[str, list] = {}
     for kd in spec.get("key", []):
         f = float(kd["frame"])
@@ -362,10 +473,14 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
             if ch not in ("root", "root_rot") and ch not in skel.names:
                 raise AssetError(f"{where}: key at frame {f}: unknown channel {ch!r}")
             chans.setdefault(ch, []).append((f, _vec(v, 3, f"{where}: key {ch} at frame {f}")))
-    hq = Q.yaw_quat(h0)
+    hq = Q.yaw_quat(_heading(skel, rs[0], ts[0]))
+    env = smootherstep(np.minimum(tt, frames - tt) / min(3.0, frames / 2.0))  # C2 at the ends
     for ch, kv in chans.items():
-        kv = kv + [(0.0, np.zeros(3)), (float(frames), np.zeros(3))]
-        v = interp(kv, n, None, f"{where}: channel {ch}")
+        z = np.zeros(3)
+        kv = kv + [(-1.0, z), (0.0, z), (float(frames), z), (float(frames + 1), z)]
+        v = PchipInterpolator(np.array([k for k, _ in sorted(kv, key=lambda a: a[0])]),
+                              np.array([x for _, x in sorted(kv, key=lambda a: a[0])]), axis=0)(tt)
+        v = v * env[:, None]
         if ch == "root":
             root_t = root_t + Q.rotate(hq, v)
         elif ch == "root_rot":
@@ -375,33 +490,17 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
             j = skel.index(ch)
             rot[:, j] = Q.multiply(rot[:, j], _e2q(v, JOINT_ORDER))
     rot = Q.normalize(rot)
-    # anchor: keep a joint (the crown in a headspin) where the source has it
     if "anchor" in spec:
         aj = skel.index(spec["anchor"])
-        p0 = forward_kinematics(skel, r0[None], t0[None])[0][0, aj]
         pos, _ = forward_kinematics(skel, rot, root_t)
-        root_t = root_t + (p0 - pos[:, aj])
-    root_t = _lift(skel, rot, root_t, spec.get("no_lift", []))
-    # spin: keep turning through the bridge, from the source's yaw rate to the target's
-    sp = spec.get("spin_deg", 0.0)
-    if sp:
-        def rate(c):
-            return (c.cycle_yaw_deg / c.num_frames) * (c.fps / fps) if c.loop else 0.0
-        w0, w1 = rate(clips[src["clip"]]), rate(clips[dst["clip"]])
-        tt = np.arange(n, dtype=float)
-        psi = np.radians(w0 * tt + (w1 - w0) * tt * tt / (2 * frames))
-        if sp != "auto":
-            psi = psi * float(sp) / max(np.degrees(psi[-1]), 1e-9)
-        c3 = np.array([t0[0], 0.0, t0[2]])
-        if "anchor" in spec:
-            c3 = forward_kinematics(skel, r0[None], t0[None])[0][0, skel.index(spec["anchor"])] * [1, 0, 1]
-        sq = Q.yaw_quat(psi)
-        rot[:, 0] = Q.multiply(sq, rot[:, 0])
-        root_t = Q.rotate(sq, root_t - c3) + c3
-        r1 = rot[-1].copy()
-        t1 = root_t[-1].copy()
-    # locks: hold an effector where it is at a reference frame (IK), easing in and out
-    goals = {}
+        corr = ps[0, aj] - pos[:, aj]
+        corr[-1] = 0.0
+        root_t = root_t + corr
+    ref = (1 - w) * _lowest(skel, ps) + w * _lowest(skel, pd)
+    air = airborne_mask(spec, n, where)
+    root_t = ground(skel, rot, root_t, ref, air)
+    goals = _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd)
+    # explicit locks: hold an effector where it is at a reference frame
     pos, wrot = forward_kinematics(skel, rot, root_t)
     for lk in spec.get("lock", []):
         eff = lk["effector"]
@@ -415,20 +514,51 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
         if lk.get("flat", True):
             d = Q.rotate(Ow, {"palm_l": [1, 0, 0], "palm_r": [-1, 0, 0]}.get(eff, [0, 0, 1]))
             Ow = plant_rotation(eff, np.arctan2(d[0], d[2]))
-        w = smooth_weight(n, float(lk["start"]), float(lk["end"]), float(lk.get("ease", 3)), None)
+        wl = smooth_weight(n, float(lk["start"]), float(lk["end"]), float(lk.get("ease", 3)), None)
         goals[chain] = dict(tip=np.broadcast_to(P, (n, 3)), end_world=np.broadcast_to(Ow, (n, 4)),
-                            pole=None, weight=w)
+                            pole=None, weight=wl)
     if goals:
         rot = solve_chains(skel, rot, root_t, goals)
-        root_t = _lift(skel, rot, root_t, spec.get("no_lift", []), keep_ends=True)
+        root_t = ground(skel, rot, root_t, ref, np.ones(n, bool))   # only out of the floor
     # the ends are exactly the two clips' poses
-    rot[0], root_t[0] = r0, t0
-    rot[-1], root_t[-1] = r1, t1
+    rot[0], root_t[0] = rs[0], ts[0]
+    rot[-1], root_t[-1] = rd[-1], td[-1]
     pos, _ = forward_kinematics(skel, rot, root_t)
     contacts = detect_contacts(skel, pos, None)
     return Clip(name=name, rotations=Q.normalize(rot).astype(np.float32),
                 root_translation=root_t.astype(np.float32), fps=fps, loop=False,
                 contacts=contacts, exit_frames=(frames,), entry_frame=0)
+
+
+def airborne_mask(spec: dict, n: int, where: str) -> np.ndarray:
+    """(n,) bool from a key file's ``airborne = [[first, last], ...]`` (inclusive frame
+    ranges that may leave the floor: a hop, a jump)."""
+    m = np.zeros(n, bool)
+    for r in spec.get("airborne", []):
+        if not (isinstance(r, list) and len(r) == 2):
+            raise AssetError(f"{where}: airborne entries must be [first, last] frame pairs")
+        a, b = int(r[0]), int(r[1])
+        m[max(a, 0):min(b, n - 1) + 1] = True
+    return m
+
+
+def _lowest(skel, pos: np.ndarray) -> np.ndarray:
+    """Lowest body surface per frame, min_j (y - radius), (F,) metres."""
+    return np.min(pos[..., 1] - skel.radius[None], axis=1)
+
+
+def ground(skel, rot, root_t, ref, airborne) -> np.ndarray:
+    """Keep the body on the floor: move the root height so the lowest body surface
+    (y - radius) sits at ``ref`` (F,), the clearance the clips being blended have of their
+    own at that frame (so both ends stay exact). On ``airborne`` frames the root is only
+    raised (out of the floor), never pulled down."""
+    pos, _ = forward_kinematics(skel, rot, root_t)
+    c = _lowest(skel, pos) - np.asarray(ref, float)
+    c = np.where(airborne, np.minimum(c, 0.0), c)
+    c[0] = c[-1] = 0.0
+    out = root_t.copy()
+    out[:, 1] -= c
+    return out
 
 
 def _lift(skel, rot, root_t, skip, keep_ends=True):
