@@ -64,8 +64,8 @@ def test_tiny_cycles_render_has_its_size_and_shows_the_dancer(tmp_path):
     tl = small_timeline()
     kw = dict(fmt="png", size=(64, 36), still=6, engine="cycles", samples=4, denoise=False,
               progress=False)
-    dancer = render_timeline_bpy(tl, tmp_path / "dancer.png", **kw)
-    empty = render_timeline_bpy(tl, tmp_path / "empty.png", character=False, **kw)
+    dancer = render_timeline_bpy(tl, tmp_path / "dancer.png", **kw).paths
+    empty = render_timeline_bpy(tl, tmp_path / "empty.png", character=False, **kw).paths
     assert dancer == [tmp_path / "dancer.png"] and empty == [tmp_path / "empty.png"]
     a = np.asarray(Image.open(dancer[0]).convert("RGB"), dtype=np.float64)
     b = np.asarray(Image.open(empty[0]).convert("RGB"), dtype=np.float64)
@@ -85,7 +85,7 @@ def test_exr_frame_has_the_pyrender_layout_rgba_half_and_z(tmp_path):
     from sequencer.render.blender import render_timeline_bpy
 
     paths = render_timeline_bpy(small_timeline(), tmp_path / "take.exr", fmt="exr", size=(64, 36),
-                                frames=(3, 4), samples=2, denoise=False, progress=False)
+                                frames=(3, 4), samples=2, denoise=False, progress=False).paths
     assert paths == [tmp_path / "take.0003.exr"]
     with OpenEXR.File(str(paths[0]), separate_channels=True) as f:
         ch = {n: np.array(c.pixels) for n, c in f.parts[0].channels.items()}

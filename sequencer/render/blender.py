@@ -35,6 +35,13 @@ an OpenGL context (Workbench and EEVEE need one even in the background; Mesa's l
 serves through EGL, with EGL_PLATFORM=surfaceless when there is no GPU) becomes a
 RenderError that says so and suggests ``--engine cycles``, which needs no GL.
 
+Engines. ``cycles``: CPU path tracing, no GL; lights and materials are calibrated to
+the pyrender path (a sun of strength E gives albedo/pi * E, as a pyrender directional
+light of intensity E; ambient = the world colour). ``eevee`` (BLENDER_EEVEE_NEXT): the
+same lights and materials, rasterised through EGL. ``workbench``: a fast preview through
+EGL with Blender's studio lighting and the vertex colours, so its shading does not match
+the other two (darker floor, no key-light shadow).
+
 Frame numbers: Blender frame k is timeline frame k (frame_start 0), at the score's fps.
 """
 from __future__ import annotations
@@ -48,6 +55,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections import deque
 from pathlib import Path
 
@@ -259,8 +267,12 @@ def _run_worker(job: dict, arrays: dict, tmpdir: Path, on_frame=None, label: str
         return
     log = "\n".join(tail)
     eng = job.get("engine", "")
+    # a GL failure: the child died on a signal (epoxy aborts) or printed a GL error
+    # without a Python error of its own; or its Python error names GL itself
+    gl_markers = any(m in log for m in _GL_FAILURE_MARKERS)
     if eng in ("BLENDER_WORKBENCH", "BLENDER_EEVEE_NEXT") and (
-            rc < 0 or any(m in log for m in _GL_FAILURE_MARKERS)):
+            (error is None and (rc < 0 or gl_markers))
+            or (error is not None and any(m in error for m in _GL_FAILURE_MARKERS + ("OpenGL", "EGL")))):
         name = "workbench" if eng == "BLENDER_WORKBENCH" else "eevee"
         first = next((ln for ln in tail if any(m in ln for m in _GL_FAILURE_MARKERS)), "")
         raise RenderError(
@@ -424,8 +436,9 @@ def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), 
                         camera: str = "follow", engine: str = "cycles", samples: int = 16,
                         denoise: bool = True, progress: bool | None = True,
                         still: int | None = None, *, hud: bool | None = None,
-                        character: bool = True) -> list[Path]:
-    """Render a timeline through Blender and return the files written.
+                        character: bool = True):
+    """Render a timeline through Blender; returns a ``loop.RenderReport`` (paths, frames,
+    skipped = 0, seconds), as the pyrender path's ``render_timeline`` does.
 
     timeline  : sequencer.timeline.Timeline
     out_path  : the MP4 path; for png/exr a sequence pattern or path, as the pyrender
@@ -447,6 +460,9 @@ def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), 
     Raises RenderError (bad arguments, Blender failed, no GL for workbench/eevee) and
     KeyboardInterrupt on Ctrl-C/SIGTERM, with no partial file left under a final name.
     """
+    from .loop import RenderReport
+
+    t0 = time.perf_counter()
     out_path = Path(out_path)
     a, b = _check_args(timeline, fmt, size, frames, camera, engine, samples, still)
     w, h = int(size[0]), int(size[1])
@@ -494,7 +510,7 @@ def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), 
         raise
     if fmt != "mp4" and len(written) != b - a:
         raise RenderError(f"Blender wrote {len(written)} of {b - a} frames")
-    return written
+    return RenderReport(list(written), b - a, 0, time.perf_counter() - t0)
 
 
 def export_blend(timeline, path, size=(1280, 720), camera: str = "follow", samples: int = 64) -> None:

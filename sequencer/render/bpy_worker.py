@@ -76,27 +76,28 @@ def qconj(q: np.ndarray) -> np.ndarray:
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def quat_from_matrix(m: np.ndarray) -> np.ndarray:
-    """(3, 3) proper rotation -> (4,) w, x, y, z (Shepperd's method)."""
-    t = np.trace(m)
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
-
-
 def quats_from_matrices(m: np.ndarray) -> np.ndarray:
-    return np.stack([quat_from_matrix(x) for x in m]) if len(m) else np.zeros((0, 4))
+    """(N, 3, 3) proper rotations -> (N, 4) unit quaternions w, x, y, z, vectorised:
+    each row uses the best-conditioned of the four standard formulas."""
+    m = np.asarray(m, dtype=np.float64)
+    t = np.trace(m, axis1=-2, axis2=-1)
+    d = np.stack([t, m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]], axis=-1)
+    pick = np.argmax(d, axis=-1)
+    q = np.empty(m.shape[:-2] + (4,))
+    r21, r12 = m[..., 2, 1], m[..., 1, 2]
+    r02, r20 = m[..., 0, 2], m[..., 2, 0]
+    r10, r01 = m[..., 1, 0], m[..., 0, 1]
+    cands = [
+        np.stack([1 + t, r21 - r12, r02 - r20, r10 - r01], axis=-1),
+        np.stack([r21 - r12, 1 + 2 * m[..., 0, 0] - t, r01 + r10, r02 + r20], axis=-1),
+        np.stack([r02 - r20, r01 + r10, 1 + 2 * m[..., 1, 1] - t, r12 + r21], axis=-1),
+        np.stack([r10 - r01, r02 + r20, r12 + r21, 1 + 2 * m[..., 2, 2] - t], axis=-1),
+    ]
+    for i, c in enumerate(cands):
+        sel = pick == i
+        q[sel] = c[sel]
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
 
 
 def hemisphere_continuous(q: np.ndarray) -> np.ndarray:
