@@ -26,6 +26,10 @@ Checks
     PLANT_MAX_SLIDE_M (position-based, so the crown may pivot; loops include the seam
     step). Contact names must be joints of the skeleton.
  4. floor: no joint's body surface (y - radius) below -FLOOR_MAX_DEPTH_M.
+ 4b. grounded: on every frame the lowest body surface (``measures.lowest_surface``) is
+    within GROUNDED_MAX_M of the floor, except on frames a clip declares airborne
+    (``airborne = [[first, last], ...]`` in its key file, assets/clips/keys/<clip>.toml;
+    ``load_airborne``). Breaking is floor work: something is always on the floor.
  5. joints: no knee or elbow hyperextends by more than HYPEREXTENSION_MAX_DEG (see
     ``HINGES`` and sequencer.measures for the definition).
  6. speed: each loop state's mean yaw rate over one cycle (cycle delta included) lies in
@@ -54,7 +58,7 @@ __all__ = [
     "lint_library", "lint_clip", "LintReport", "ClipRow", "Band", "load_bands",
     "load_available_clips", "DEFAULT_BANDS_PATH", "SEAM_RATIO", "SEAM_PERCENTILE",
     "SEAM_FLOOR_M", "BRIDGE_MAX_M", "BRIDGE_VELOCITY_MAX_M", "PLANT_MAX_HEIGHT_M", "PLANT_MAX_SLIDE_M",
-    "FLOOR_MAX_DEPTH_M", "HYPEREXTENSION_MAX_DEG", "QUAT_NORM_TOL", "HINGES",
+    "FLOOR_MAX_DEPTH_M", "GROUNDED_MAX_M", "load_airborne", "HYPEREXTENSION_MAX_DEG", "QUAT_NORM_TOL", "HINGES",
 ]
 
 DEFAULT_BANDS_PATH = ASSETS_DIR / "lint_bands.toml"
@@ -70,8 +74,8 @@ PLANT_MAX_SLIDE_M = 0.01        # per frame, horizontal
 FLOOR_MAX_DEPTH_M = 0.02        # body surface below y = 0
 HYPEREXTENSION_MAX_DEG = 10.0   # past straight, the wrong way
 QUAT_NORM_TOL = 1e-3
-AIRBORNE_M = 0.03               # informational only (not a check of the issue): frames whose
-                                # lowest body surface is above this count as airborne
+GROUNDED_MAX_M = 0.03           # check 4b: lowest body surface at most this above the floor
+AIRBORNE_M = GROUNDED_MAX_M     # the report's "air" column counts frames above this
 
 # Hinges: joint -> (child joint, flexion axis in the parent joint's frame). On the generic
 # skeleton's rest T-pose (facing +Z, left is +X) a knee flexes by rotating the shin about
@@ -169,6 +173,7 @@ class ClipRow:
     band: str = ""
     air_cm: float = 0.0            # highest lowest-body-surface over the clip (informational)
     air_frames: int = 0            # frames with nothing within AIRBORNE_M of the floor
+    declared_air: int = 0          # of those, frames the clip declares airborne
     violations: int = 0
 
 
@@ -208,7 +213,9 @@ class LintReport:
                       f(r.velocity_cm),
                       f(r.plant_gap_cm), f(r.slide_cm), f(r.floor_cm), f(r.hyper_deg, "{:.1f}"),
                       f(r.yaw_rev_s, "{:.3f}"), r.band,
-                      f"{r.air_cm:.1f} ({r.air_frames})" if r.air_frames else "-", viol)
+                      (f"{r.air_cm:.1f} ({r.air_frames}"
+                       + (f", {r.declared_air} declared" if r.declared_air else "") + ")")
+                      if r.air_frames else "-", viol)
         return t
 
     def print(self, console=None) -> None:
@@ -246,9 +253,38 @@ def _hinges(skeleton):
     return tri, np.array(axes, dtype=np.float64).reshape(-1, 3)
 
 
+def load_airborne(keys_dir: str | Path | None) -> dict[str, np.ndarray]:
+    """clip -> list of (first, last) inclusive frame ranges declared airborne, read from the
+    ``airborne`` field of each key file in ``keys_dir`` (empty when there is none)."""
+    out: dict[str, list] = {}
+    if keys_dir is None or not Path(keys_dir).is_dir():
+        return out
+    for p in sorted(Path(keys_dir).glob("*.toml")):
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+            raise AssetError(f"{p}: {e}") from None
+        air = data.get("airborne")
+        if air is None:
+            continue
+        if not (isinstance(air, list) and all(isinstance(r, list) and len(r) == 2
+                                              and all(isinstance(x, int) for x in r) for r in air)):
+            raise AssetError(f"{p}: airborne must be a list of [first, last] frame pairs")
+        out[p.stem] = [(int(a), int(b)) for a, b in air]
+    return out
+
+
+def _airborne_mask(ranges, n: int) -> np.ndarray:
+    m = np.zeros(n, bool)
+    for a, b in ranges or ():
+        m[max(a, 0):min(b, n - 1) + 1] = True
+    return m
+
+
 def lint_clip(clip, skeleton, role: str | None = None, band: Band | None = None,
-              ) -> tuple[ClipRow, list[M.Violation]]:
-    """Checks 0, 1, 3, 4, 5 and 6 on one clip (2 and 7 need the library)."""
+              airborne=None) -> tuple[ClipRow, list[M.Violation]]:
+    """Checks 0, 1, 3, 4, 4b, 5 and 6 on one clip (2 and 7 need the library).
+    ``airborne``: (first, last) frame ranges the clip declares airborne (check 4b)."""
     names = skeleton.names
     role = role or ("loop" if clip.loop else "oneshot")
     row = ClipRow(clip.name, role, clip.num_frames, clip.fps)
@@ -278,6 +314,15 @@ def lint_clip(clip, skeleton, role: str | None = None, band: Band | None = None,
     recs += r
     low = M.lowest_surface(pos, skeleton.radius)
     row.air_cm, row.air_frames = float(low.max()) * 100, int((low > AIRBORNE_M).sum())
+    declared = _airborne_mask(airborne, len(low))
+    row.declared_air = int((declared & (low > AIRBORNE_M)).sum())
+    bad = (low > GROUNDED_MAX_M) & ~declared
+    for a, b in M.runs(bad):
+        f = a + int(np.argmax(low[a:b + 1]))
+        recs.append(M.Violation("grounded", clip.name, f, None, float(low[f]) * 100,
+                                GROUNDED_MAX_M * 100, "cm",
+                                f"nothing on the floor on {b - a + 1} frame(s) (lowest body "
+                                "surface; declare real airborne frames in the key file)", (a, b)))
     tri, axes = _hinges(skeleton)
     if tri:
         hx, r = M.hyperextension_violations(pos, wrot, tri, axes,
@@ -519,11 +564,17 @@ def _bridge_endpoints(library, clips, skeleton, rows: dict[str, ClipRow]) -> lis
 
 
 def lint_library(library, clips: Mapping[str, object], skeleton,
-                 bands: Mapping[str, Band] | None = None) -> LintReport:
+                 bands: Mapping[str, Band] | None = None,
+                 airborne: Mapping[str, list] | None = None) -> LintReport:
     """Run every check on a library and its built clips (name -> Clip; missing clips are
-    reported by the graph check). ``bands`` defaults to assets/lint_bands.toml."""
+    reported by the graph check). ``bands`` defaults to assets/lint_bands.toml;
+    ``airborne`` (clip -> frame ranges) to the key files next to the library's built clips
+    (``<clip_dir>/../keys``, see ``load_airborne``)."""
     if bands is None:
         bands = load_bands()
+    if airborne is None:
+        cd = getattr(library, "clip_dir", None)
+        airborne = load_airborne(Path(cd).parent / "keys") if cd is not None else {}
     role: dict[str, tuple[str, str | None]] = {}
     for s in library.states.values():
         role.setdefault(s.clip, ("loop" if s.is_loop else "oneshot", s.name))
@@ -535,7 +586,8 @@ def lint_library(library, clips: Mapping[str, object], skeleton,
     for name in sorted(clips, key=lambda n: (list(role).index(n) if n in role else len(role), n)):
         clip = clips[name]
         r, state = role.get(name, ("clip", None))
-        row, recs = lint_clip(clip, skeleton, r, bands.get(state) if state else None)
+        row, recs = lint_clip(clip, skeleton, r, bands.get(state) if state else None,
+                              airborne.get(name))
         rows[name] = row
         report.rows.append(row)
         report.violations += recs

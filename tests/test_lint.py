@@ -86,7 +86,8 @@ def test_planted_foot_lifted_5cm_is_flagged():
     tr[1, 1] += 0.05
     _, recs = L.lint_clip(edit(c, tr=tr), SK)
     assert {(v.check, v.frame, v.joint) for v in recs} == {
-        ("plant.height", 1, "foot_l"), ("plant.height", 1, "foot_r")}
+        ("plant.height", 1, "foot_l"), ("plant.height", 1, "foot_r"),
+        ("grounded", 1, None)}                      # and nothing else is on the floor
 
 
 def test_unknown_contact_name_is_flagged():
@@ -102,6 +103,37 @@ def test_body_5cm_under_the_floor_is_flagged():
     floor = {(v.frame, v.joint) for v in recs if v.check == "floor"}
     assert (2, "foot_l") in floor and (2, "foot_r") in floor
     assert all(f == 2 for f, _ in floor)
+
+
+def test_body_floating_10cm_above_the_floor_is_flagged_as_not_grounded():
+    c = rest_clip("hover", 8)
+    tr = c.root_translation.copy()
+    tr[2:5, 1] += 0.10                              # frames 2-4: nothing on the floor
+    row, recs = L.lint_clip(edit(c, tr=tr), SK)
+    g = [v for v in recs if v.check == "grounded"]
+    assert [(v.frame, v.frames) for v in g] == [(2, (2, 4))]
+    rest_low = float(L.M.lowest_surface(c.positions(SK), SK.radius)[0])
+    assert g[0].figure == pytest.approx(10.0 + rest_low * 100, abs=1e-3) and row.air_frames == 3
+
+
+def test_declared_airborne_frames_are_not_flagged():
+    c = rest_clip("hop", 8)
+    tr = c.root_translation.copy()
+    tr[2:5, 1] += 0.10
+    row, recs = L.lint_clip(edit(c, tr=tr), SK, airborne=[(2, 4)])
+    assert "grounded" not in checks(recs) and row.declared_air == 3
+    _, recs = L.lint_clip(edit(c, tr=tr), SK, airborne=[(2, 3)])   # frame 4 undeclared
+    assert [v.frames for v in recs if v.check == "grounded"] == [(4, 4)]
+
+
+def test_airborne_frames_are_read_from_the_key_files(tmp_path):
+    (tmp_path / "toprock.toml").write_text("frames = 60\nairborne = [[10, 14], [40, 44]]\n")
+    (tmp_path / "windmill.toml").write_text("frames = 30\n")
+    assert L.load_airborne(tmp_path) == {"toprock": [(10, 14), (40, 44)]}
+    (tmp_path / "bad.toml").write_text("airborne = [3]\n")
+    from sequencer.errors import AssetError
+    with pytest.raises(AssetError, match="bad.toml"):
+        L.load_airborne(tmp_path)
 
 
 def test_knee_bent_backwards_15deg_is_flagged_and_5deg_is_not():

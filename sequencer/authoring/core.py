@@ -289,6 +289,13 @@ def build_keyed(name: str, spec: dict, skel, where: str) -> Clip:
         rot = solve_chains(skel, rot, root_t, goals)
     if spec.get("lift", False):
         root_t = _lift(skel, rot, root_t, [], keep_ends=False)
+    if spec.get("ground", False):
+        # the lowest body surface on the floor on every frame not declared airborne (then
+        # the IK once more, so planted hands and feet stay exactly on their marks)
+        for _ in range(3 if goals else 1):
+            root_t = ground(skel, rot, root_t, np.zeros(n), airborne_mask(spec, n, where), ends=False)
+            if goals:
+                rot = solve_chains(skel, rot, root_t, goals)
     # apply the spin
     if spin:
         sq = Q.yaw_quat(psi)
@@ -547,15 +554,17 @@ def _lowest(skel, pos: np.ndarray) -> np.ndarray:
     return np.min(pos[..., 1] - skel.radius[None], axis=1)
 
 
-def ground(skel, rot, root_t, ref, airborne) -> np.ndarray:
+def ground(skel, rot, root_t, ref, airborne, ends: bool = True) -> np.ndarray:
     """Keep the body on the floor: move the root height so the lowest body surface
     (y - radius) sits at ``ref`` (F,), the clearance the clips being blended have of their
     own at that frame (so both ends stay exact). On ``airborne`` frames the root is only
-    raised (out of the floor), never pulled down."""
+    raised (out of the floor), never pulled down. ``ends``: leave the first and last
+    frames alone (a bridge's ends are other clips' poses)."""
     pos, _ = forward_kinematics(skel, rot, root_t)
     c = _lowest(skel, pos) - np.asarray(ref, float)
     c = np.where(airborne, np.minimum(c, 0.0), c)
-    c[0] = c[-1] = 0.0
+    if ends:
+        c[0] = c[-1] = 0.0
     out = root_t.copy()
     out[:, 1] -= c
     return out
