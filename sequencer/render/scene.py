@@ -66,12 +66,19 @@ def background_gradient(width: int, height: int, spec: StageSpec = STAGE) -> np.
 
 
 def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
-    """Premultiplied (H, W, 4) uint8 over a (H, W, 3) uint16 background -> (H, W, 3) uint8."""
-    a = rgba[..., 3:4].astype(np.uint16)
-    out = rgba[..., :3].astype(np.uint16)
-    out += (bg * (255 - a) + 127) // 255
-    np.minimum(out, 255, out=out)
-    return out.astype(np.uint8)
+    """Premultiplied (H, W, 4) uint8 over a (H, W, 3) uint16 background -> (H, W, 3) uint8.
+    Only rows with some transparency are blended (the mat covers the lower rows)."""
+    out = np.ascontiguousarray(rgba[..., :3])
+    alpha = rgba[..., 3]
+    rows = np.flatnonzero(alpha.min(axis=1) < 255)
+    if rows.size:
+        r0, r1 = int(rows[0]), int(rows[-1]) + 1
+        a = alpha[r0:r1, :, None].astype(np.uint16)
+        blend = rgba[r0:r1, :, :3].astype(np.uint16)
+        blend += (bg[r0:r1] * (255 - a) + 127) // 255
+        np.minimum(blend, 255, out=blend)
+        out[r0:r1] = blend
+    return out
 
 
 def _trimesh_floor(cx: float, cz: float, half: float, spec: StageSpec):
@@ -132,10 +139,13 @@ def _patch_pyrender(pr, msaa_samples: int, shadow_size: int) -> None:
 
     if "cache" not in _PATCHED:
         class LeanPrograms(ShaderProgramCache):
+            light_counts = {"SCENE_DIRECTIONAL_LIGHTS": 1, "SCENE_POINT_LIGHTS": 0}
+
             def get_program(self, vertex_shader, fragment_shader, geometry_shader=None,
                             defines=None):
                 if fragment_shader == "mesh.frag":
                     fragment_shader = str(LEAN_FRAG)
+                    defines = dict(defines or {}, **self.light_counts)
                 return super().get_program(vertex_shader, fragment_shader, geometry_shader,
                                            defines)
         _PATCHED["cache"] = LeanPrograms
@@ -234,12 +244,45 @@ class DancerScene:
         except Exception as e:  # noqa: BLE001 (EGL failures come as many types)
             raise RenderError(_egl_message(e)) from None
         inner = self.renderer._renderer
-        inner._program_cache = _PATCHED["cache"]()
+        programs = _PATCHED["cache"]()
+        programs.light_counts = {
+            "SCENE_DIRECTIONAL_LIGHTS": sum(1 for l in spec.lights if l.kind == "directional"),
+            "SCENE_POINT_LIGHTS": sum(1 for l in spec.lights if l.kind == "point")}
+        inner._program_cache = programs
         self._want_depth = False
         inner._read_main_framebuffer = self._read_framebuffer
         self.shadow_radius_m = float(shadow_radius_m)
         self._shadow_centre = self.stage_centre.copy()
+        self._light_cache: dict = {}
         inner._get_light_cam_matrices = self._light_cam_matrices
+        base_shadow_pass = inner._shadow_mapping_pass
+
+        def shadow_pass_without_floor(scene, light_node, flags):
+            # the floor is the lowest surface: it casts nothing worth a shadow, and it
+            # would cover every texel of the map (most of the shadow pass's cost)
+            floor_mesh = self.floor_node.mesh
+            floor_mesh.is_visible = False
+            try:
+                base_shadow_pass(scene, light_node, flags)
+            finally:
+                floor_mesh.is_visible = True
+
+        inner._shadow_mapping_pass = shadow_pass_without_floor
+        base_bind_lighting = inner._bind_lighting
+        self._frame = 0
+        self._lit: dict = {}
+
+        def bind_lighting_once_per_frame(scene, program, node, flags):
+            # pyrender sets every light uniform (and the shadow-map unit) again for each
+            # primitive; they are per-program state and do not change within a frame, and
+            # no material here binds a texture that could take the shadow map's unit
+            key = (id(program), int(flags))
+            if self._lit.get(key) == self._frame:
+                return
+            base_bind_lighting(scene, program, node, flags)
+            self._lit[key] = self._frame
+
+        inner._bind_lighting = bind_lighting_once_per_frame
         flags = pr.RenderFlags.RGBA
         if shadows:
             flags |= pr.RenderFlags.SHADOWS_DIRECTIONAL
@@ -252,7 +295,12 @@ class DancerScene:
 
     def _light_cam_matrices(self, scene, light_node, flags):
         """An orthographic shadow camera fitted to the dancer (a sphere of shadow_radius_m
-        about this frame's centroid), snapped to whole texels so the edges do not crawl."""
+        about this frame's centroid), snapped to whole texels so the edges do not crawl.
+        pyrender asks once per primitive; the answer is cached until the next set_pose."""
+        key = id(light_node)
+        hit = self._light_cache.get(key)
+        if hit is not None:
+            return hit
         pr = self._pr
         pose = scene.get_pose(light_node).copy()
         rot = pose[:3, :3]
@@ -264,7 +312,9 @@ class DancerScene:
         depth = r + 4.0
         pose[:3, 3] = c + pose[:3, 2] * depth          # back along the light (+Z of its pose)
         cam = pr.OrthographicCamera(xmag=r, ymag=r, znear=0.05, zfar=depth + r + 0.5)
-        return np.linalg.inv(pose), cam.get_projection_matrix()
+        out = (np.linalg.inv(pose), cam.get_projection_matrix())
+        self._light_cache[key] = out
+        return out
 
     def _read_framebuffer(self, scene, flags):
         """pyrender's read-back, minus the work we do not need: the colour only, flipped
@@ -298,6 +348,8 @@ class DancerScene:
             self.scene.set_pose(node, joint_mats[j])
         self.scene.set_pose(self.camera_node, camera_pose)
         self._shadow_centre = joint_mats[:, :3, 3].mean(axis=0)
+        self._light_cache = {}
+        self._frame += 1
 
     def render(self, depth: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """-> premultiplied sRGB (H, W, 4) uint8 with a transparent background, and when

@@ -2,7 +2,10 @@
 // A lean replacement for pyrender's mesh.frag (same inputs and uniform names), about
 // three times cheaper on llvmpipe: Lambert diffuse with a normalised Blinn-Phong
 // highlight, a sky/ground ambient, and one bilinear shadow lookup (4 taps) per
-// shadowed directional light instead of pyrender's 36-tap PCF.
+// shadowed directional light instead of pyrender's 36-tap PCF. The light loops run to
+// compile-time counts (SCENE_DIRECTIONAL_LIGHTS, SCENE_POINT_LIGHTS, defined by
+// sequencer.render.scene from the stage spec): llvmpipe then unrolls them, where loops
+// bounded by a uniform cost as much again as the shading itself.
 
 struct DirectionalLight {
     vec3 color;
@@ -89,6 +92,9 @@ void main()
 #else
     vec3 n = normalize(cross(dFdx(frag_position), dFdy(frag_position)));
 #endif
+    // matte surfaces (the mat: roughness >= 0.75) skip the highlight and the point lights
+    // (fill and rim); the mat is most of the screen
+    bool matte = rough >= 0.75;
     vec3 v = normalize(cam_pos - frag_position);
     if (dot(n, v) < 0.0) n = -n;
     float shin = mix(64.0, 6.0, rough);
@@ -96,11 +102,11 @@ void main()
     vec3 diff = base.rgb / PI;
     vec3 color = vec3(0.0);
 
-    for (int i = 0; i < n_directional_lights; i++) {
+    for (int i = 0; i < SCENE_DIRECTIONAL_LIGHTS; i++) {
         vec3 l = -directional_lights[i].direction;
         float nl = max(dot(n, l), 0.0);
         vec3 h = normalize(l + v);
-        float s = spec_norm * pow(max(dot(n, h), 0.0), shin);
+        float s = matte ? 0.0 : spec_norm * pow(max(dot(n, h), 0.0), shin);
         vec3 res = nl * directional_lights[i].intensity * directional_lights[i].color * (diff + s);
 #ifdef DIRECTIONAL_LIGHT_SHADOWS
         res *= 1.0 - shadow_calc(directional_lights[i].light_matrix,
@@ -108,7 +114,7 @@ void main()
 #endif
         color += res;
     }
-    for (int i = 0; i < n_point_lights; i++) {
+    for (int i = 0; i < (matte ? 0 : SCENE_POINT_LIGHTS); i++) {
         vec3 dl = point_lights[i].position - frag_position;
         float dist2 = dot(dl, dl);
         vec3 l = dl * inversesqrt(dist2);
@@ -116,13 +122,16 @@ void main()
         color += nl * point_lights[i].intensity / dist2 * point_lights[i].color * diff;
     }
     // sky/ground ambient: lighter from above, darker from below
-    color += base.rgb * ambient_light * (0.7 + 0.3 * n.y);
+    color += base.rgb * ambient_light * (matte ? 1.6 : (0.7 + 0.3 * n.y));
 #ifdef USE_METALLIC_MATERIAL
     color += material.emissive_factor;
 #endif
-    // encode with the sRGB curve (IEC 61966-2-1), so the EXR writer can invert it exactly
+    // encode with the sRGB curve (IEC 61966-2-1) so the EXR writer can invert it, by
+    // Taylor's three-square-root fit (within 0.25/255 of the exact curve; no pow)
     color = clamp(color, 0.0, 1.0);
-    vec3 lo = color * 12.92;
-    vec3 hi = 1.055 * pow(color, vec3(1.0 / 2.4)) - 0.055;
-    frag_color = vec4(mix(lo, hi, step(vec3(0.0031308), color)), base.a);
+    vec3 s1 = sqrt(color);
+    vec3 s2 = sqrt(s1);
+    vec3 s3 = sqrt(s2);
+    vec3 hi = 0.662002687 * s1 + 0.684122060 * s2 - 0.323583601 * s3 - 0.0225411470 * color;
+    frag_color = vec4(mix(color * 12.92, hi, step(vec3(0.0031308), color)), base.a);
 }

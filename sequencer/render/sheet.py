@@ -1,0 +1,93 @@
+"""Contact sheets: a grid of rendered frames of a timeline, each labelled with its HUD.
+
+    python -m sequencer.render.sheet TIMELINE_OR_SCORE OUT.png [--frames 12] [--cols 4]
+
+Frames are rendered at the full size (1280x720 by default) with the same camera path as
+the video, then scaled into the grid.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .build_character import DEFAULT_CHARACTER_PATH
+from .camera import camera_path
+from .hud import draw_hud, hud_lines, plan_segments
+from .scene_spec import STAGE, stage_bounds
+from .writers import temp_path
+
+__all__ = ["contact_sheet", "evenly_spaced_frames"]
+
+
+def evenly_spaced_frames(num_frames: int, count: int) -> list[int]:
+    """count frames spread over [0, num_frames), centred in their slices."""
+    count = max(1, min(count, num_frames))
+    return [int((i + 0.5) * num_frames / count) for i in range(count)]
+
+
+def contact_sheet(timeline, out, frames=None, size=(1280, 720), cols: int = 4,
+                  tile_width: int = 480, camera: str = "follow", shadows: bool = True,
+                  msaa: int = 4) -> Path:
+    """Render ``frames`` (default: 12 evenly spaced) and write them as one PNG grid."""
+    from PIL import Image
+
+    from .loop import joint_matrices
+    from .scene import DancerScene, background_gradient, composite_over
+    tl = timeline
+    frames = list(frames) if frames is not None else evenly_spaced_frames(tl.num_frames, 12)
+    cam = camera_path(camera, np.asarray(tl.positions, float), tl.fps, size[0] / size[1])
+    stage = stage_bounds(np.asarray(tl.positions)[:, :, [0, 2]].reshape(-1, 2), STAGE)
+    scene = DancerScene(tl.skeleton.names, stage, size, cam.yfov, cam.znear, cam.zfar,
+                        DEFAULT_CHARACTER_PATH, shadows=shadows, msaa=msaa)
+    bg = background_gradient(size[0], size[1], STAGE)
+    segments = plan_segments(tl.plan_json)
+    ks = np.asarray(frames)
+    mats = joint_matrices(tl.skeleton, tl.rotations[ks], tl.root_translation[ks])
+    tile_h = int(round(tile_width * size[1] / size[0]))
+    rows = (len(frames) + cols - 1) // cols
+    gap = 4
+    sheet = Image.new("RGB", (cols * tile_width + (cols + 1) * gap, rows * tile_h + (rows + 1) * gap),
+                      (12, 14, 18))
+    try:
+        for i, k in enumerate(frames):
+            scene.set_pose(mats[i], cam.poses[k])
+            rgba, _ = scene.render()
+            rgb = composite_over(rgba, bg)
+            tile = Image.fromarray(rgb).resize((tile_width, tile_h), Image.LANCZOS)
+            tile_arr = np.asarray(tile).copy()
+            draw_hud(tile_arr, hud_lines(segments, int(tl.segment[k]), int(k), tl.fps, tl.num_frames))
+            r, c = divmod(i, cols)
+            sheet.paste(Image.fromarray(tile_arr), (gap + c * (tile_width + gap), gap + r * (tile_h + gap)))
+    finally:
+        scene.close()
+    out = Path(out)
+    tmp = temp_path(out)
+    try:
+        sheet.save(tmp, format="PNG", optimize=True)
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return out
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("source")
+    ap.add_argument("out")
+    ap.add_argument("--frames", type=int, default=12, help="how many frames")
+    ap.add_argument("--cols", type=int, default=4)
+    ap.add_argument("--camera", default="follow")
+    args = ap.parse_args(argv)
+    from ..commands.render import _load
+    tl = _load(args.source)
+    p = contact_sheet(tl, args.out, evenly_spaced_frames(tl.num_frames, args.frames),
+                      cols=args.cols, camera=args.camera)
+    print(f"wrote {p}")
+
+
+if __name__ == "__main__":
+    main()
