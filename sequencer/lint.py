@@ -34,6 +34,10 @@ Checks
     ``HINGES`` and sequencer.measures for the definition).
  6. speed: each loop state's mean yaw rate over one cycle (cycle delta included) lies in
     its band from assets/lint_bands.toml (magnitude: either direction passes).
+ 8. contacts: each state's expected contacts (the ``[expect]`` tables of
+    assets/lint_bands.toml, ``load_expectations``) are in its motion: contacts are
+    *measured* (``measures.touching``: surface within CONTACT_GAP_M of the floor, moving at
+    most CONTACT_STILL_M a frame), not read from the clip's declared masks.
  7. graph: strongly connected; every bridge's exit frames exist in its source's clip and
     its entry frame in its target's; every limit and group names states that exist;
     every state and bridge has a built clip whose kind, fps and sample count match the
@@ -56,7 +60,8 @@ from .skeleton import ASSETS_DIR
 
 __all__ = [
     "lint_library", "lint_clip", "LintReport", "ClipRow", "Band", "load_bands",
-    "load_available_clips", "DEFAULT_BANDS_PATH", "SEAM_RATIO", "SEAM_PERCENTILE",
+    "load_available_clips", "load_expectations", "Expectation", "check_expectation",
+    "DEFAULT_BANDS_PATH", "CONTACT_GAP_M", "CONTACT_STILL_M", "SEAM_RATIO", "SEAM_PERCENTILE",
     "SEAM_FLOOR_M", "BRIDGE_MAX_M", "BRIDGE_VELOCITY_MAX_M", "PLANT_MAX_HEIGHT_M", "PLANT_MAX_SLIDE_M",
     "FLOOR_MAX_DEPTH_M", "GROUNDED_MAX_M", "load_airborne", "HYPEREXTENSION_MAX_DEG", "QUAT_NORM_TOL", "HINGES",
 ]
@@ -74,6 +79,8 @@ PLANT_MAX_SLIDE_M = 0.01        # per frame, horizontal
 FLOOR_MAX_DEPTH_M = 0.02        # body surface below y = 0
 HYPEREXTENSION_MAX_DEG = 10.0   # past straight, the wrong way
 QUAT_NORM_TOL = 1e-3
+CONTACT_GAP_M = 0.03            # check 8: touching = surface this close to the floor ...
+CONTACT_STILL_M = 0.02          # ... and moving at most this much a frame (horizontal)
 GROUNDED_MAX_M = 0.03           # check 4b: lowest body surface at most this above the floor
 AIRBORNE_M = GROUNDED_MAX_M     # the report's "air" column counts frames above this
 
@@ -126,6 +133,8 @@ def load_bands(path: str | Path = DEFAULT_BANDS_PATH) -> dict[str, Band]:
         return float(v[0]), float(v[1])
 
     for name, d in data.items():
+        if name == "expect":
+            continue                      # expected contacts: load_expectations
         if not isinstance(d, dict):
             raise AssetError(f"{path}: {name!r} must be a table (quote dotted state names)")
         if d.get("none") is True:
@@ -153,6 +162,128 @@ def load_bands(path: str | Path = DEFAULT_BANDS_PATH) -> dict[str, Band]:
     return out
 
 
+# -------------------------------------------------------------------- expected contacts
+@dataclass(frozen=True)
+class Expectation:
+    """What a state must have on the floor (check 8). Fractions are of the window's frames.
+
+    window : (first, last) inclusive frames, or None for the whole clip
+    each   : effector -> fraction it must touch
+    any    : ((effectors, fraction), ...) one of the group touches on that fraction
+    near   : joint -> metres: surface at most this high on every window frame
+    braced : ((joint, others, metres), ...) surface gap to one of the others at most this
+    """
+    window: tuple[int, int] | None = None
+    each: tuple[tuple[str, float], ...] = ()
+    any: tuple[tuple[tuple[str, ...], float], ...] = ()
+    near: tuple[tuple[str, float], ...] = ()
+    braced: tuple[tuple[str, tuple[str, ...], float], ...] = ()
+
+
+def load_expectations(path: str | Path = DEFAULT_BANDS_PATH) -> dict[str, Expectation]:
+    """state -> Expectation, from the ``[expect]`` tables (see assets/lint_bands.toml)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8")).get("expect", {})
+    except FileNotFoundError:
+        raise AssetError(f"{path}: band file not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise AssetError(f"{path}: {e}") from None
+    out = {}
+
+    def frac(state, key, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
+            raise AssetError(f"{path}: [expect.{state!r}] {key} must be a fraction 0..1")
+        return float(v)
+
+    for state, d in data.items():
+        if not isinstance(d, dict):
+            raise AssetError(f"{path}: [expect] {state!r} must be a table")
+        win = d.get("window")
+        if win is not None and not (isinstance(win, list) and len(win) == 2
+                                    and all(isinstance(x, int) for x in win) and win[0] <= win[1]):
+            raise AssetError(f"{path}: [expect.{state!r}] window must be [first, last] frames")
+        each, anys, near, braced = [], [], [], []
+        for k, v in d.items():
+            if k == "window":
+                continue
+            if k == "any":
+                for g in v:
+                    if not (isinstance(g, list) and len(g) == 2 and isinstance(g[0], list)):
+                        raise AssetError(f"{path}: [expect.{state!r}] any entries are [[effectors], fraction]")
+                    anys.append((tuple(str(e) for e in g[0]), frac(state, "any", g[1])))
+            elif k == "near":
+                near += [(str(j), float(m)) for j, m in dict(v).items()]
+            elif k == "braced":
+                for b in v:
+                    if not (isinstance(b, list) and len(b) == 3 and isinstance(b[1], list)):
+                        raise AssetError(f"{path}: [expect.{state!r}] braced entries are [joint, [others], metres]")
+                    braced.append((str(b[0]), tuple(str(o) for o in b[1]), float(b[2])))
+            else:
+                each.append((k, frac(state, k, v)))
+        out[state] = Expectation(tuple(win) if win else None, tuple(each), tuple(anys),
+                                 tuple(near), tuple(braced))
+    return out
+
+
+def check_expectation(clip, skeleton, exp: Expectation, label: str | None = None,
+                      ) -> tuple[str, list[M.Violation]]:
+    """Check 8 on one clip: (a short summary for the report, records)."""
+    names = skeleton.names
+    label = label or clip.name
+    pos = clip.positions(skeleton)
+    nf = _next_first(clip, skeleton)[0] if clip.loop else None
+    F = pos.shape[0]
+    a, b = exp.window or (0, F - 1)
+    a, b = max(0, a), min(F - 1, b)
+    sel = slice(a, b + 1)
+    n = b - a + 1
+    recs: list[M.Violation] = []
+    cache: dict[str, np.ndarray] = {}
+
+    def touch(e):
+        if e not in cache:
+            if e not in names:
+                raise AssetError(f"expected contact {e!r} is not a joint of skeleton {skeleton.name!r}")
+            cache[e] = M.touching(pos, skeleton.radius, names.index(e), CONTACT_GAP_M,
+                                  CONTACT_STILL_M, nf)[sel]
+        return cache[e]
+
+    def need(what, got, want):
+        if got + 1e-9 < want:
+            recs.append(M.Violation("contact", label, None, None, got * 100, want * 100, "%",
+                                    f"{what} touches the floor on {got * 100:.0f}% of frames "
+                                    f"{a}-{b}, expected at least {want * 100:.0f}%", (a, b)))
+
+    parts = []
+    for e, f in exp.each:
+        got = float(touch(e).mean())
+        parts.append(f"{e} {got * 100:.0f}%")
+        need(e, got, f)
+    for group, f in exp.any:
+        got = float(np.any([touch(e) for e in group], axis=0).mean())
+        parts.append(f"{'|'.join(group)} {got * 100:.0f}%")
+        need("one of " + ", ".join(group), got, f)
+    for j, m in exp.near:
+        h = M.effector_height(pos[sel], skeleton.radius, [names.index(j)])[:, 0]
+        worst = int(np.argmax(h))
+        parts.append(f"{j} <= {h.max() * 100:.0f} cm")
+        if h[worst] > m:
+            recs.append(M.Violation("contact", label, a + worst, j, float(h[worst]) * 100, m * 100,
+                                    "cm", "expected near the floor", (a, b)))
+    for j, others, m in exp.braced:
+        ji = names.index(j)
+        d = np.min([np.linalg.norm(pos[sel, ji] - pos[sel, names.index(o)], axis=-1)
+                    - skeleton.radius[ji] - skeleton.radius[names.index(o)] for o in others], axis=0)
+        worst = int(np.argmax(d))
+        parts.append(f"{j} braced {d.max() * 100:.0f} cm")
+        if d[worst] > m:
+            recs.append(M.Violation("contact", label, a + worst, j, float(d[worst]) * 100, m * 100,
+                                    "cm", f"expected braced against {', '.join(others)} "
+                                    "(surface gap)", (a, b)))
+    return ", ".join(parts), recs
+
+
 # -------------------------------------------------------------------- report
 @dataclass
 class ClipRow:
@@ -171,6 +302,7 @@ class ClipRow:
     hyper_deg: float = 0.0
     yaw_rev_s: float | None = None
     band: str = ""
+    contacts: str = ""             # check 8's measured figures
     air_cm: float = 0.0            # highest lowest-body-surface over the clip (informational)
     air_frames: int = 0            # frames with nothing within AIRBORNE_M of the floor
     declared_air: int = 0          # of those, frames the clip declares airborne
@@ -222,6 +354,9 @@ class LintReport:
         from rich.console import Console
         console = console or Console()
         console.print(self.table())
+        for r in self.rows:
+            if r.contacts:
+                console.print(f"  contacts {r.clip}: {r.contacts}", markup=False, highlight=False)
         if self.violations:
             console.print(f"[bold red]{len(self.violations)} violation(s)[/bold red] "
                           + ", ".join(f"{k}: {n}" for k, n in sorted(self.by_check().items())))
@@ -565,13 +700,17 @@ def _bridge_endpoints(library, clips, skeleton, rows: dict[str, ClipRow]) -> lis
 
 def lint_library(library, clips: Mapping[str, object], skeleton,
                  bands: Mapping[str, Band] | None = None,
-                 airborne: Mapping[str, list] | None = None) -> LintReport:
+                 airborne: Mapping[str, list] | None = None,
+                 expectations: Mapping[str, Expectation] | None = None) -> LintReport:
     """Run every check on a library and its built clips (name -> Clip; missing clips are
     reported by the graph check). ``bands`` defaults to assets/lint_bands.toml;
     ``airborne`` (clip -> frame ranges) to the key files next to the library's built clips
-    (``<clip_dir>/../keys``, see ``load_airborne``)."""
+    (``<clip_dir>/../keys``, see ``load_airborne``); ``expectations`` to the ``[expect]``
+    tables of assets/lint_bands.toml (pass {} to skip check 8)."""
     if bands is None:
         bands = load_bands()
+    if expectations is None:
+        expectations = load_expectations()
     if airborne is None:
         cd = getattr(library, "clip_dir", None)
         airborne = load_airborne(Path(cd).parent / "keys") if cd is not None else {}
@@ -588,6 +727,10 @@ def lint_library(library, clips: Mapping[str, object], skeleton,
         r, state = role.get(name, ("clip", None))
         row, recs = lint_clip(clip, skeleton, r, bands.get(state) if state else None,
                               airborne.get(name))
+        if state in expectations:
+            row.contacts, crecs = check_expectation(clip, skeleton, expectations[state])
+            row.violations += len(crecs)
+            recs = recs + crecs
         rows[name] = row
         report.rows.append(row)
         report.violations += recs

@@ -136,6 +136,57 @@ def test_airborne_frames_are_read_from_the_key_files(tmp_path):
         L.load_airborne(tmp_path)
 
 
+def test_expected_contacts_are_measured_from_the_motion():
+    c = rest_clip("stand", 10)                      # no declared contacts at all
+    ok = L.Expectation(each=(("foot_l", 1.0), ("foot_r", 1.0)))
+    text, recs = L.check_expectation(c, SK, ok)
+    assert recs == [] and "foot_l 100%" in text
+    hands = L.Expectation(each=(("palm_l", 0.5),), any=((("palm_l", "palm_r"), 0.2),))
+    _, recs = L.check_expectation(c, SK, hands)
+    assert [(v.check, round(v.figure), round(v.limit)) for v in recs] == [
+        ("contact", 0, 50), ("contact", 0, 20)]
+
+
+def test_a_sliding_foot_is_not_a_contact():
+    c = rest_clip("skate", 10)
+    tr = c.root_translation.copy()
+    tr[:, 0] += 0.03 * np.arange(10)                # 3 cm a frame: on the floor but sliding
+    _, recs = L.check_expectation(edit(c, tr=tr), SK, L.Expectation(each=(("foot_l", 0.5),)))
+    assert [v.check for v in recs] == ["contact"]
+
+
+def test_expectation_window_near_and_braced():
+    c = rest_clip("pose", 10)
+    tr = c.root_translation.copy()
+    tr[6:, 1] += 0.20                               # frames 6-9 hop up
+    c = edit(c, tr=tr)
+    feet_0_5 = L.Expectation(window=(0, 5), each=(("foot_l", 1.0),))
+    assert L.check_expectation(c, SK, feet_0_5)[1] == []
+    assert L.check_expectation(c, SK, L.Expectation(each=(("foot_l", 1.0),)))[1]
+    near = L.Expectation(window=(0, 9), near=(("ankle_l", 0.05),))
+    assert [v.frame for v in L.check_expectation(c, SK, near)[1]] == [6]
+    braced = L.Expectation(braced=(("palm_l", ("spine_1_base",), 0.05),))   # T-pose: far
+    assert [v.joint for v in L.check_expectation(c, SK, braced)[1]] == ["palm_l"]
+
+
+def test_expectations_file_has_the_moves_md_contacts():
+    e = L.load_expectations()
+    for hs in ("headspin.tick", "headspin.glide", "headspin.drill"):
+        assert ("crown", 1.0) in e[hs].each
+    assert (("palm_l", "palm_r"), 1.0) in e["flare"].any
+    assert dict(e["footwork.sixstep"].each)["palm_l"] >= 0.5
+    assert e["freeze.chair"].window is not None
+    assert "expect" not in L.load_bands()
+
+
+def test_malformed_expectation_is_an_asset_error(tmp_path):
+    from sequencer.errors import AssetError
+    p = tmp_path / "b.toml"
+    p.write_text('[expect.spin]\npalm_l = 2\n')
+    with pytest.raises(AssetError, match="fraction"):
+        L.load_expectations(p)
+
+
 def test_knee_bent_backwards_15deg_is_flagged_and_5deg_is_not():
     for deg, flagged in [(-15.0, True), (-5.0, False), (60.0, False)]:
         c = rest_clip("leg", 2)

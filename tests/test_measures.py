@@ -292,3 +292,11 @@ def test_step_mismatch_of_a_joint_that_stops_dead_is_its_step():
 def test_natural_step_change_is_the_second_difference():
     p = np.array([[[0.0, 0, 0]], [[1.0, 0, 0]], [[3.0, 0, 0]]])
     assert M.natural_step_change(p[0], p[1], p[2])[0] == pytest.approx(1.0)
+
+
+def test_touching_needs_the_surface_near_the_floor_and_the_joint_slow():
+    p = np.zeros((4, 1, 3))
+    p[:, 0, 1] = [0.03, 0.03, 0.10, 0.03]            # radius 0.03: frame 2 is 7 cm up
+    p[3, 0, 0] = 0.05                                # frame 3 lands 5 cm away: moving
+    t = M.touching(p, np.array([0.03]), 0, 0.03, 0.02)
+    assert t.tolist() == [True, True, False, False]
