@@ -93,6 +93,11 @@ def test_mp4_frame_count_and_duration_read_back(tmp_path, tl):
     assert n == tl.num_frames
     assert secs == pytest.approx(tl.num_frames / tl.fps, abs=0.5 / tl.fps)
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".part")]
+    info = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(out)],
+                          capture_output=True, text=True).stderr
+    assert "h264" in info and "yuv420p(tv, bt709" in info, info
+    data = out.read_bytes()
+    assert data.find(b"moov") < data.find(b"mdat")             # faststart: index first
 
 
 @pytest.mark.render

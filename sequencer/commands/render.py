@@ -88,8 +88,11 @@ def _load(source: str):
 @click.option("--still", type=int, default=None, metavar="FRAME", help="Write one PNG of FRAME.")
 @click.option("--resume", is_flag=True, help="png/exr: skip frames whose file exists.")
 @click.option("--no-shadows", is_flag=True, help="Faster: no shadow map.")
+@click.option("--msaa", type=click.Choice(["0", "4"]), default=None,
+              help="Multisamples per pixel: 4 smooths edges, 0 is faster "
+                   "(default: 0 for video and sequences, 4 for --still).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadows, quiet):
+def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadows, msaa, quiet):
     """Render SCORE_OR_TIMELINE (a score .txt or a baked .npz) to MP4, EXR or PNG."""
     wh = parse_size(size)
     stem = Path(source).stem
@@ -120,7 +123,7 @@ def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadow
                                          param_hint="'--still'")
             target = Path(out) if out else Path("renders") / f"{stem}.{still:04d}.png"
             render_still(tl, target, still, size=wh, camera=camera, hud=bool(hud),
-                         shadows=not no_shadows)
+                         shadows=not no_shadows, msaa=4 if msaa is None else int(msaa))
             click.echo(f"wrote {target}")
             return
         rng = parse_frames(frames, tl.num_frames) if frames else None
@@ -128,7 +131,7 @@ def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadow
             out = Path("renders") / (f"{stem}.mp4" if fmt == "mp4" else f"{stem}.####.{fmt}")
         rep = render_timeline(tl, out, fmt=fmt, size=wh, frames=rng, camera=camera, hud=hud,
                               shadows=not no_shadows, progress=False if quiet else None,
-                              resume=resume)
+                              resume=resume, **({} if msaa is None else {"msaa": int(msaa)}))
     where = rep.paths[0] if fmt == "mp4" and rep.paths else out
     extra = f", {rep.skipped} already there" if rep.skipped else ""
     click.echo(f"wrote {where}: {rep.frames} frames in {rep.seconds:.1f} s "

@@ -32,6 +32,9 @@ __all__ = ["render_timeline", "render_still", "RenderReport", "FORMATS", "joint_
            "sequence_pattern"]
 
 FORMATS = ("mp4", "exr", "png")
+# llvmpipe pays ~70 ms a 1280x720 frame for 4x MSAA; off by default (the grid lines are
+# drawn wide enough to hold up without it), --msaa 4 for final renders
+DEFAULT_MSAA = 0
 _CHUNK = 64
 
 
@@ -101,7 +104,7 @@ def _progress(enabled, total):
 def render_timeline(timeline, out, fmt: str = "mp4", size=(1280, 720), frames=None,
                     camera: str = "follow", hud: bool | None = None, shadows: bool = True,
                     progress: bool | None = None, resume: bool = False, *,
-                    id_channel: bool = True, msaa: int = 4,
+                    id_channel: bool = True, msaa: int = DEFAULT_MSAA,
                     character: Path = DEFAULT_CHARACTER_PATH) -> RenderReport:
     """Render frames [a, b) of a Timeline.
 
@@ -115,7 +118,8 @@ def render_timeline(timeline, out, fmt: str = "mp4", size=(1280, 720), frames=No
     progress : rich progress bar; None means only when stderr is a terminal
     resume   : png/exr: skip frames whose file already exists
     id_channel : exr: write the ID channel (a second, unlit pass per frame)
-    msaa     : multisamples per pixel (4 = smooth edges; 0 is faster)
+    msaa     : multisamples per pixel: 0 (default) meets the speed target, 4 gives
+               smooth edges at about 0.75x the speed on llvmpipe
     """
     t0 = time.perf_counter()
     a, b = _check(timeline, fmt, size, frames, camera)

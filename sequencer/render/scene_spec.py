@@ -188,8 +188,8 @@ class StageSpec:
     edge_colour: str = "#2b2d31"
     grid_step_m: float = 0.5
     major_every: int = 2
-    line_width_m: float = 0.012
-    major_line_width_m: float = 0.02
+    line_width_m: float = 0.016
+    major_line_width_m: float = 0.026
     border_m: float = 0.15
     thickness_m: float = 0.04
     margin_m: float = 2.5
