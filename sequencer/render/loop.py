@@ -154,6 +154,7 @@ def render_timeline(timeline, out, fmt: str = "mp4", size=(1280, 720), frames=No
     from .scene import DancerScene, background_gradient, composite_over
     scene = DancerScene(sk.names, stage, size, cam.yfov, cam.znear, cam.zfar, character,
                         shadows=shadows, msaa=msaa)
+    scene.fit_shadow(tl.positions)
     bg = background_gradient(size[0], size[1], STAGE)
 
     if fmt == "mp4":

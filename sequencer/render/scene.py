@@ -342,6 +342,19 @@ class DancerScene:
 
     # -- per frame --------------------------------------------------------------------
 
+    def fit_shadow(self, positions: np.ndarray, margin_m: float = 0.3) -> float:
+        """Size the shadow map to a timeline: the largest distance, across the key light,
+        of any joint from its frame's centroid, plus margin_m (body thickness). Every
+        shadow the dancer casts then falls inside the map. positions : (F, J, 3) metres."""
+        if self.key_light is None:
+            return self.shadow_radius_m
+        rot = self.scene.get_pose(self.key_light)[:3, :3]
+        p = np.asarray(positions, dtype=np.float64)
+        o = (p - p.mean(axis=1, keepdims=True)) @ rot          # light-space offsets
+        r = float(np.sqrt((o[..., :2] ** 2).sum(-1)).max()) + margin_m
+        self.shadow_radius_m = float(np.clip(r, 0.8, 4.0))
+        return self.shadow_radius_m
+
     def set_pose(self, joint_mats: np.ndarray, camera_pose: np.ndarray) -> None:
         """joint_mats : (J, 4, 4) world matrices of every skeleton joint; camera_pose (4, 4)."""
         for j, node in self.joint_nodes:

@@ -42,6 +42,7 @@ def contact_sheet(timeline, out, frames=None, size=(1280, 720), cols: int = 4,
     stage = stage_bounds(np.asarray(tl.positions)[:, :, [0, 2]].reshape(-1, 2), STAGE)
     scene = DancerScene(tl.skeleton.names, stage, size, cam.yfov, cam.znear, cam.zfar,
                         DEFAULT_CHARACTER_PATH, shadows=shadows, msaa=msaa)
+    scene.fit_shadow(tl.positions)
     bg = background_gradient(size[0], size[1], STAGE)
     segments = plan_segments(tl.plan_json)
     ks = np.asarray(frames)
