@@ -1,74 +1,127 @@
-"""Contact sheets: n stills of a clip from one fixed camera, as a matplotlib 3D stick
-figure with limb thickness, the floor grid and the planted effectors marked."""
+"""Contact sheets: n stills of a clip, as a matplotlib 3D figure with limbs drawn at body
+thickness, left and right in different colours, the floor grid, a per-clip camera that
+shows the move, and the measured floor contacts marked."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["contact_sheet"]
+__all__ = ["contact_sheet", "CAMERAS"]
 
-_LEFT = "#c0392b"
-_RIGHT = "#2466b0"
-_MID = "#333333"
+_LEFT = "#d0402b"      # the dancer's left: red
+_RIGHT = "#1f5fbf"     # the dancer's right: blue
+_MID = "#2b2b2b"
+_SKIN = "#e8b98a"
+
+# clip -> (elevation, azimuth) degrees of the sheet camera; a clip not listed uses its
+# group's entry (the name before the first dot) or DEFAULT_CAMERA.
+DEFAULT_CAMERA = (20.0, -60.0)
+CAMERAS = {
+    "toprock": (8.0, -70.0),            # from the front-side, low: the steps
+    "footwork": (35.0, -60.0),          # from above-side: the legs walking round the hands
+    "windmill": (22.0, -20.0),          # low and along the roll: the back on the floor
+    "swipe": (28.0, -75.0),
+    "headspin": (6.0, -60.0),           # level: the body up on the crown
+    "flare": (30.0, -50.0),             # from above: the V of the legs round the body
+    "freeze": (12.0, -115.0),           # the planted right side, the chair legs
+    "bail": (10.0, -80.0),
+    "recover": (10.0, -80.0),
+}
 
 
-def contact_sheet(clip, skeleton, path, n: int = 8, elev: float = 18.0, azim: float = -60.0) -> Path:
-    """Write ``path`` (PNG): n stills evenly spread over the clip, one fixed camera.
+def camera_for(name: str) -> tuple[float, float]:
+    """(elevation, azimuth) for a clip name (see CAMERAS)."""
+    if name in CAMERAS:
+        return CAMERAS[name]
+    head = name.split(".")[0]
+    if head in CAMERAS:
+        return CAMERAS[head]
+    # a bridge "a.to.b": the camera of what it lands in
+    if ".to." in name:
+        return camera_for(name.split(".to.")[-1])
+    return DEFAULT_CAMERA
 
-    The camera looks at the clip's centre of motion from (elev, azim) degrees; every
-    still shares the same bounds, so motion reads across the row. Planted effectors are
-    drawn as black dots on the floor.
+
+def contact_sheet(clip, skeleton, path, n: int = 8, elev: float | None = None,
+                  azim: float | None = None) -> Path:
+    """Write ``path`` (PNG): n stills evenly spread over the clip, 4 to a row.
+
+    Each still is framed on the dancer (the same scale in every still, so sizes compare,
+    centred on that frame's body), seen from the clip's camera (``CAMERAS``, or elev/azim).
+    Limbs are drawn as thick strokes scaled to the body radius; the head as a ball; the
+    effectors touching the floor on that frame (measured: surface within 3 cm, moving at
+    most 2 cm a frame) as black discs on the floor.
     """
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from ..kinematics import forward_kinematics
+    from ..measures import touching
+    from .core import EFFECTORS
 
+    e0, a0 = camera_for(clip.name)
+    elev = e0 if elev is None else elev
+    azim = a0 if azim is None else azim
     pos, _ = forward_kinematics(skeleton, clip.rotations, clip.root_translation)
     F = pos.shape[0]
     last = F if clip.loop else F - 1
     frames = np.unique(np.round(np.linspace(0, last, n, endpoint=not clip.loop)).astype(int))
     frames = np.clip(frames, 0, F - 1)
-    # viewing box: world coords (x, z on the floor, y up) -> matplotlib (x, y, z) = (x, -z, y)
-    c = pos.reshape(-1, 3)
-    lo, hi = c.min(0), c.max(0)
-    mid = (lo + hi) / 2
-    half = max(0.9, float(np.max(hi - lo)) / 2 + 0.1)
+    nf = None
+    if clip.loop:
+        r, t = clip.sample(np.array([float(F)]))
+        nf = forward_kinematics(skeleton, r, t)[0][0]
+    touch = {e: touching(pos, skeleton.radius, skeleton.index(e), 0.03, 0.02, nf)
+             for e in EFFECTORS if e in skeleton.names}
+    # one scale for the sheet: the largest extent of the body in any still
+    ext = pos.max(axis=1) - pos.min(axis=1)                  # (F, 3)
+    half = max(0.5, float(ext[:, [0, 2]].max()) / 2 + 0.05)
+    top = max(0.6, float(pos[frames][..., 1].max()) + 0.1)
     cols = min(n, 4)
     rows = int(np.ceil(len(frames) / cols))
-    fig = plt.figure(figsize=(3.2 * cols, 3.4 * rows), dpi=90)
+    fig = plt.figure(figsize=(4.6 * cols, 4.8 * rows), dpi=100)
     names = skeleton.names
     for i, f in enumerate(frames):
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
         ax.view_init(elev=elev, azim=azim)
-        gx = np.linspace(mid[0] - half, mid[0] + half, 9)
-        gz = np.linspace(mid[2] - half, mid[2] + half, 9)
-        for g in gx:
-            ax.plot([g, g], [-gz[0], -gz[-1]], [0, 0], color="#bbbbbb", lw=0.5)
-        for g in gz:
-            ax.plot([gx[0], gx[-1]], [-g, -g], [0, 0], color="#bbbbbb", lw=0.5)
         p = pos[f]
-        for j in range(1, skeleton.num_joints):
+        mid = (p.max(axis=0) + p.min(axis=0)) / 2
+        cx, cz = mid[0], mid[2]
+        # floor grid, 25 cm squares; world (x, y up, z) -> plot (x, -z, y)
+        g = np.arange(np.floor((cx - half) * 4) / 4, cx + half + 1e-9, 0.25)
+        h = np.arange(np.floor((cz - half) * 4) / 4, cz + half + 1e-9, 0.25)
+        for x in g:
+            ax.plot([x, x], [-(cz - half), -(cz + half)], [0, 0], color="#c8c8c8", lw=0.6)
+        for z in h:
+            ax.plot([cx - half, cx + half], [-z, -z], [0, 0], color="#c8c8c8", lw=0.6)
+        # the body: back limbs first is not knowable in matplotlib 3D; draw centre first
+        order = sorted(range(1, skeleton.num_joints),
+                       key=lambda j: 0 if not names[j].endswith(("_l", "_r")) else 1)
+        for j in order:
             a = int(skeleton.parents[j])
             nm = names[j]
             col = _LEFT if nm.endswith("_l") else _RIGHT if nm.endswith("_r") else _MID
-            lw = 2 + 40 * float(skeleton.radius[j] + skeleton.radius[a]) / 2
+            lw = 3 + 90 * float(skeleton.radius[j] + skeleton.radius[a]) / 2
             ax.plot([p[a, 0], p[j, 0]], [-p[a, 2], -p[j, 2]], [p[a, 1], p[j, 1]],
-                    color=col, lw=lw, solid_capstyle="round", alpha=0.85)
-        h = skeleton.index("head")
-        ax.scatter([p[h, 0]], [-p[h, 2]], [p[h, 1]], s=110, color="#e0b080", edgecolor="k", zorder=5)
-        for eff, m in clip.contacts.items():
+                    color=col, lw=lw, solid_capstyle="round", alpha=0.9)
+        hj = skeleton.index("head")
+        ax.scatter([p[hj, 0]], [-p[hj, 2]], [p[hj, 1]], s=700, color=_SKIN, edgecolor="k",
+                   linewidths=1.2, zorder=5, depthshade=False)
+        for eff, m in touch.items():
             if m[f]:
                 j = skeleton.index(eff)
-                ax.scatter([p[j, 0]], [-p[j, 2]], [0.0], s=18, color="k", zorder=6)
-        ax.set_xlim(mid[0] - half, mid[0] + half)
-        ax.set_ylim(-mid[2] - half, -mid[2] + half)
-        ax.set_zlim(0, 2 * half)
-        ax.set_box_aspect((1, 1, 1))
+                ax.scatter([p[j, 0]], [-p[j, 2]], [0.0], s=60, color="k", zorder=6,
+                           depthshade=False)
+        ax.set_xlim(cx - half, cx + half)
+        ax.set_ylim(-cz - half, -cz + half)
+        ax.set_zlim(0, top)
+        ax.set_box_aspect((1, 1, top / (2 * half)), zoom=1.12)
         ax.set_axis_off()
-        ax.set_title(f"{clip.name} f{f}", fontsize=8)
-    fig.tight_layout()
+        ax.set_title(f"{clip.name}  f{f}", fontsize=11)
+    fig.suptitle(f"{clip.name}: red = left, blue = right, black = touching the floor "
+                 f"(camera elev {elev:g}°, azim {azim:g}°)", fontsize=12)
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.93, wspace=0.0, hspace=0.05)
     path = Path(path)
     fig.savefig(path)
     plt.close(fig)
