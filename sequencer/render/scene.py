@@ -1,14 +1,26 @@
 """The pyrender scene: the dancer's rigid parts, the stage and lights, one reused renderer.
 
-The only module (with ``loop``) that imports pyrender/OpenGL. ``open_gl()`` sets
-PYOPENGL_PLATFORM=egl (and EGL_PLATFORM=surfaceless when there is no GPU device)
-unless the user set them, then imports pyrender; a missing EGL stack is a RenderError
-naming the packages to install.
+The only module (with ``loop`` and ``sheet``, which use it) that imports pyrender/OpenGL.
+``open_gl()`` sets PYOPENGL_PLATFORM=egl (and EGL_PLATFORM=surfaceless when there is no
+GPU device) unless the user set them, then imports pyrender; a missing EGL stack is a
+RenderError naming the packages to install.
 
 Per frame the renderer moves one node per carrying joint with ``set_pose`` and moves
-the camera; no mesh is uploaded after the first frame. The key light's shadow map is
-fitted to the stage (not pyrender's whole-scene box), so its 2048² texels cover a few
-metres and the shadow stays crisp.
+the camera; no mesh is uploaded after the first frame. What makes 1280x720 with shadows
+reach ~10 fps on two llvmpipe cores (pyrender 0.1.45 as shipped: ~1 fps):
+
+1. A lean fragment shader (shaders/lean_mesh.frag) in place of pyrender's PBR one, with
+   the light loops bounded by compile-time counts, so llvmpipe unrolls them.
+2. Only the key light is directional (one shadow map); fill and rim are point lights.
+3. The shadow map (1024²) is fitted to the dancer, not to pyrender's whole-scene box,
+   and the floor is left out of the shadow pass (it casts nothing).
+4. Lighting uniforms are bound once per frame and program, not once per primitive, and
+   the light matrices are computed once per frame.
+5. The read-back skips the depth buffer unless asked (EXR) and flips by view.
+6. MSAA is a parameter (pyrender hard-codes 4x; it costs ~70 ms a 720p frame here).
+
+These are process-wide patches of pyrender internals (see ``_patch_pyrender``); they
+are pinned to pyrender 0.1.45 by pyproject.toml.
 """
 from __future__ import annotations
 
