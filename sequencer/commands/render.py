@@ -58,19 +58,12 @@ def sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, old)
 
 
-def _load(source: str):
+def _load(source: str, react: bool = False, library_dirs=()):
     p = Path(source)
-    if p.suffix == ".npz":
-        from ..timeline import load_timeline
-        return load_timeline(p)
     if not p.exists():
         raise click.BadParameter(f"{source}: no such file", param_hint="'SCORE_OR_TIMELINE'")
-    try:
-        from ..pipeline import timeline_for_score
-    except ImportError as e:
-        raise RenderError(f"{source}: rendering a score needs sequencer.pipeline ({e}); "
-                          "render a baked .npz timeline instead") from None
-    return timeline_for_score(str(p))
+    from ..pipeline import load_any_timeline
+    return load_any_timeline(p, react=react, library_dirs=library_dirs)
 
 
 @click.command("render")
@@ -92,7 +85,17 @@ def _load(source: str):
               help="Multisamples per pixel: 4 smooths edges, 0 is faster "
                    "(default: 0 for video and sequences, 4 for --still).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadows, msaa, quiet):
+@click.option("--engine", type=click.Choice(["pyrender", "cycles", "workbench", "eevee"]),
+              default="pyrender", show_default=True,
+              help="Renderer: pyrender (fast, EGL) or Blender through bpy in a subprocess.")
+@click.option("--samples", type=click.IntRange(1, 4096), default=16, show_default=True,
+              help="Cycles/EEVEE samples per pixel.")
+@click.option("--denoise/--no-denoise", default=True, show_default=True, help="Cycles denoising.")
+@click.option("--react", is_flag=True, help="Seed timing: notice requests at their time, take the next exit.")
+@click.option("--library", "library_dirs", multiple=True, type=click.Path(file_okay=False),
+              help="A user library folder to add (repeatable).")
+def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadows, msaa, quiet,
+           engine, samples, denoise, react, library_dirs):
     """Render SCORE_OR_TIMELINE (a score .txt or a baked .npz) to MP4, EXR or PNG."""
     wh = parse_size(size)
     stem = Path(source).stem
@@ -113,9 +116,15 @@ def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadow
     fmt = fmt or "mp4"
     if resume and (fmt == "mp4" or still is not None):
         raise click.BadParameter("--resume is for png and exr sequences", param_hint="'--resume'")
+    if engine != "pyrender" and resume:
+        raise click.BadParameter("--resume works with the pyrender engine only", param_hint="'--resume'")
 
     with sigterm_as_interrupt():
-        tl = _load(source)
+        tl = _load(source, react=react, library_dirs=library_dirs)
+        if engine != "pyrender":
+            _render_bpy(tl, out, fmt, wh, frames, camera, hud, still, engine, samples, denoise,
+                        quiet, stem)
+            return
         from ..render.loop import render_still, render_timeline
         if still is not None:
             if not 0 <= still < tl.num_frames:
@@ -136,3 +145,25 @@ def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadow
     extra = f", {rep.skipped} already there" if rep.skipped else ""
     click.echo(f"wrote {where}: {rep.frames} frames in {rep.seconds:.1f} s "
                f"({rep.fps:.1f} fps){extra}")
+
+
+def _render_bpy(tl, out, fmt, wh, frames, camera, hud, still, engine, samples, denoise, quiet, stem):
+    """The same render through Blender (sequencer.render.blender, bpy in a subprocess)."""
+    from ..render.blender import render_timeline_bpy
+    if still is not None:
+        if not 0 <= still < tl.num_frames:
+            raise click.BadParameter(f"frame {still} is outside 0..{tl.num_frames - 1}",
+                                     param_hint="'--still'")
+        target = Path(out) if out else Path("renders") / f"{stem}.{still:04d}.png"
+        render_timeline_bpy(tl, target, fmt="png", size=wh, camera=camera, engine=engine,
+                            samples=samples, denoise=denoise, progress=not quiet, still=still,
+                            hud=bool(hud))
+        click.echo(f"wrote {target}")
+        return
+    rng = parse_frames(frames, tl.num_frames) if frames else None
+    if out is None:
+        out = Path("renders") / (f"{stem}.mp4" if fmt == "mp4" else f"{stem}.####.{fmt}")
+    rep = render_timeline_bpy(tl, out, fmt=fmt, size=wh, frames=rng, camera=camera, engine=engine,
+                              samples=samples, denoise=denoise, progress=not quiet, hud=hud)
+    where = rep.paths[0] if fmt == "mp4" and rep.paths else out
+    click.echo(f"wrote {where}: {rep.frames} frames in {rep.seconds:.1f} s ({rep.fps:.2f} fps, {engine})")

@@ -169,7 +169,8 @@ def build_job(timeline, *, mode: str, size=(1280, 720), camera: str = "follow",
         cv, cf, cvj, cfm, cvc, mats = (np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64),
                                        np.zeros(0, np.int64), np.zeros((0, 3)), [])
     lin = lambda hx: srgb_to_linear(hex_to_srgb(hx)).tolist()  # noqa: E731
-    lights = [{"name": L.name, "direction": list(L.direction), "rgb": lin(L.colour),
+    lights = [{"name": L.name, "kind": L.kind, "distance_m": float(getattr(L, "distance_m", 0.0) or 0.0),
+               "direction": list(L.direction), "rgb": lin(L.colour),
                "strength": float(L.intensity), "shadows": bool(L.shadows)} for L in STAGE.lights]
     job = {
         "mode": mode, "engine": ENGINES[engine], "samples": int(samples), "denoise": bool(denoise),

@@ -292,8 +292,22 @@ def build_scene(bpy, job: dict, data) -> dict:
         stage = bpy.data.objects.new("stage", fme)
         scene.collection.objects.link(stage)
 
-    # --- lights: suns shine down their local -Z
+    # --- lights: the key is a sun (shines down its local -Z); fill and rim are point lights
+    # placed as the pyrender scene places them (distance_m from the stage centre, 1 m up),
+    # with the power that gives the same irradiance at the centre: P = E * 4 pi d^2.
     for L in job["lights"]:
+        if L.get("kind") == "point":
+            d = float(L["distance_m"])
+            ld = bpy.data.lights.new(L["name"], "POINT")
+            ld.color = tuple(L["rgb"])
+            ld.energy = float(L["strength"]) * 4.0 * math.pi * d * d
+            ld.use_shadow = bool(L["shadows"])
+            ld.shadow_soft_size = 0.25
+            lo = bpy.data.objects.new(L["name"], ld)
+            centre = np.asarray(job.get("stage_centre", [0, 0, 0]), dtype=np.float64) + [0.0, 1.0, 0.0]
+            lo.location = tuple(to_blender(centre - np.asarray(L["direction"], dtype=np.float64) * d))
+            scene.collection.objects.link(lo)
+            continue
         ld = bpy.data.lights.new(L["name"], "SUN")
         ld.color = tuple(L["rgb"])
         ld.energy = float(L["strength"])   # W/m^2: Cycles' diffuse = albedo/pi * E, as pyrender's
