@@ -293,9 +293,12 @@ def build_keyed(name: str, spec: dict, skel, where: str) -> Clip:
         # the lowest body surface on the floor on every frame not declared airborne (then
         # the IK once more, so planted hands and feet stay exactly on their marks)
         for _ in range(3 if goals else 1):
-            root_t = ground(skel, rot, root_t, np.zeros(n), airborne_mask(spec, n, where), ends=False)
+            root_t = ground(skel, rot, root_t, np.zeros(n), airborne_mask(spec, n, where),
+                            ends=False, loop=loop)
             if goals:
                 rot = solve_chains(skel, rot, root_t, goals)
+        root_t = ground(skel, rot, root_t, np.zeros(n), np.ones(n, bool), ends=False,
+                        loop=loop)                                  # out of the floor
     # apply the spin
     if spin:
         sq = Q.yaw_quat(psi)
@@ -371,9 +374,9 @@ def _run_length(mask: np.ndarray) -> int:
 
 
 def _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd) -> dict:
-    """IK goals that keep a hand or foot where the source had it planted, for as long as
-    the source (played on) keeps it planted, and where the target will have it planted,
-    for as long as the target (pre-rolled) already has it; eased in and out over 4 frames.
+    """IK goals that keep a hand or foot on the source's own track (played on) while the
+    source keeps it planted past the exit, and on the target's (pre-rolled) while the
+    target already has it planted before the entry; eased out / in over 4 frames.
     Where both hold the same limb, the goal moves from the source's spot to the target's
     on the blend weight."""
     goals = {}
@@ -381,6 +384,8 @@ def _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd) -> dict:
     for chain, (u, m, e, tip) in CHAINS.items():
         Ls = _run_length(_contact_track(S, tip, fs))
         Ld = _run_length(_contact_track(D, tip, fd)[::-1])
+        Ls = Ls if Ls >= 2 else 0            # a foot just leaving the floor is not held
+        Ld = Ld if Ld >= 2 else 0
         if Ls == 0 and Ld == 0:
             continue
         ti, ei = skel.index(tip), skel.index(e)
@@ -390,8 +395,9 @@ def _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd) -> dict:
             a_s = a_s * (1.0 - smootherstep((w - 0.3) / 0.5))
         if Ld and not Ls:    # only the target plants it: put it down as the blend arrives
             a_d = a_d * smootherstep((w - 0.2) / 0.5)
-        i_s = np.minimum(tt, max(Ls - 1, 0))
-        i_d = np.maximum(tt, min(frames - Ld + 1, frames))
+        # the goal is the clip's own effector (still while it is planted, then moving
+        # off with the clip), so letting go carries the clip's velocity
+        i_s = i_d = tt
         mix = a_d * w / np.maximum(a_s * (1 - w) + a_d * w, 1e-12)
         tip_goal = ps[i_s, ti] * (1 - mix[:, None]) + pd[i_d, ti] * mix[:, None]
         end_goal = Q.slerp(ws[i_s, ei], wd[i_d, ei], mix)
@@ -526,7 +532,7 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
                             pole=None, weight=wl)
     if goals:
         rot = solve_chains(skel, rot, root_t, goals)
-        root_t = ground(skel, rot, root_t, ref, np.ones(n, bool))   # only out of the floor
+        root_t = ground(skel, rot, root_t, ref, air)                # on the floor again
     # the ends are exactly the two clips' poses
     rot[0], root_t[0] = rs[0], ts[0]
     rot[-1], root_t[-1] = rd[-1], td[-1]
@@ -554,19 +560,38 @@ def _lowest(skel, pos: np.ndarray) -> np.ndarray:
     return np.min(pos[..., 1] - skel.radius[None], axis=1)
 
 
-def ground(skel, rot, root_t, ref, airborne, ends: bool = True) -> np.ndarray:
+GROUND_SLACK_M = 0.012     # grounding may leave the lowest surface this far above its mark ...
+GROUND_SINK_M = 0.004      # ... or this far under it, to keep the root's height smooth
+
+
+def ground(skel, rot, root_t, ref, airborne, ends: bool = True, loop: bool = False) -> np.ndarray:
     """Keep the body on the floor: move the root height so the lowest body surface
     (y - radius) sits at ``ref`` (F,), the clearance the clips being blended have of their
     own at that frame (so both ends stay exact). On ``airborne`` frames the root is only
     raised (out of the floor), never pulled down. ``ends``: leave the first and last
-    frames alone (a bridge's ends are other clips' poses)."""
+    frames alone (a bridge's ends are other clips' poses); ``loop``: the track wraps.
+
+    The exact correction jumps where the lowest body part changes (a foot lifts, the hip
+    takes over), so the root would bounce; the correction used is the smoothest curve
+    found (repeated Gaussian smoothing, projected back each time) that stays within
+    GROUND_SLACK_M above and GROUND_SINK_M under the exact one."""
+    from scipy.ndimage import gaussian_filter1d
     pos, _ = forward_kinematics(skel, rot, root_t)
     c = _lowest(skel, pos) - np.asarray(ref, float)
-    c = np.where(airborne, np.minimum(c, 0.0), c)
-    if ends:
-        c[0] = c[-1] = 0.0
+    hi = c + GROUND_SINK_M                                     # never sink more than this
+    lo = np.where(airborne, np.minimum(c, 0.0) - 10.0, c - GROUND_SLACK_M)
+    hi = np.where(airborne, np.minimum(c, 0.0) + GROUND_SINK_M, hi)
+    cf = np.where(airborne, np.minimum(c, 0.0), c)
+    if ends:        # the first and last two frames exact: the ends' velocity carries on
+        k = min(2, len(c) // 2)
+        lo[:k], hi[:k] = c[:k] * 0, c[:k] * 0
+        lo[-k:], hi[-k:] = c[-k:] * 0, c[-k:] * 0
+        lo[1], hi[1], lo[-2], hi[-2] = cf[1], cf[1], cf[-2], cf[-2]
+    for _ in range(40):
+        cf = gaussian_filter1d(cf, 1.5, mode="wrap" if loop else "nearest")
+        cf = np.clip(cf, lo, hi)
     out = root_t.copy()
-    out[:, 1] -= c
+    out[:, 1] -= cf
     return out
 
 

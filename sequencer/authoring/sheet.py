@@ -21,7 +21,7 @@ CAMERAS = {
     "toprock": (8.0, -70.0),            # from the front-side, low: the steps
     "footwork": (35.0, -60.0),          # from above-side: the legs walking round the hands
     "windmill": (22.0, -20.0),          # low and along the roll: the back on the floor
-    "swipe": (28.0, -75.0),
+    "swipe": (22.0, -15.0),             # from the side of the crab: the whip round
     "headspin": (6.0, -60.0),           # level: the body up on the crown
     "flare": (30.0, -50.0),             # from above: the V of the legs round the body
     "freeze": (12.0, -115.0),           # the planted right side, the chair legs
