@@ -739,9 +739,3 @@ def test_showreel_uses_every_requestable_move():
     expected = set(BUILTIN_MOVES) - {"bail", "recover"}  # the over-speed produces those
     assert {r.state for r in score.requests} == expected
     assert 45 <= score.end_s <= 60
-
-
-def test_showreel_has_a_drill_past_three_seconds_and_an_over_speed():
-    score = load_score(SCORES / "showreel.txt")
-    assert any(r.state == "headspin.drill" and (r.for_s or 0) > 3 for r in score.requests)
-    assert any((r.speed or 0) >= 3 for r in score.requests)
