@@ -161,6 +161,7 @@ class MoveLibrary:
     skill: SkillScaling = field(default_factory=SkillScaling)
     path: Path | None = None
     clip_dir: Path | None = None
+    user_clip_dirs: tuple[Path, ...] = ()
 
     # -- names -------------------------------------------------------------------
     @property
@@ -223,17 +224,20 @@ class MoveLibrary:
         return (not bad, bad)
 
     def load_clips(self) -> dict:
-        """Load every state's and bridge's built clip: name -> Clip."""
+        """Load every state's and bridge's built clip: name -> Clip. User libraries'
+        clip folders are searched first, then the built-in one."""
         from .clip import load_clip
         if self.clip_dir is None:
             raise AssetError("library has no clip directory")
         names = {s.clip for s in self.states.values()} | {b.clip for b in self.bridges if b.clip}
+        dirs = list(self.user_clip_dirs) + [self.clip_dir]
         out = {}
         for n in sorted(names):
-            p = self.clip_dir / f"{n}.npz"
-            if not p.exists():
-                raise AssetError(f"{p}: built clip missing (run `make clips`)")
-            out[n] = load_clip(p)
+            found = next((d / f"{n}.npz" for d in dirs if (d / f"{n}.npz").exists()), None)
+            if found is None:
+                raise AssetError(f"{self.clip_dir / (n + '.npz')}: built clip missing (run `make clips`"
+                                 + (", or rebuild the user library" if self.user_clip_dirs else "") + ")")
+            out[n] = load_clip(found)
         return out
 
 
@@ -377,8 +381,10 @@ def load_library(path: str | Path = DEFAULT_LIBRARY_PATH, clip_dir: str | Path |
     skill = SkillScaling(_num(sk, "speed_exp", 1.0, path, "skill"), _num(sk, "fatigue_exp", 1.0, path, "skill"),
                          _num(sk, "min_skill", 0.25, path, "skill"), _num(sk, "max_skill", 2.0, path, "skill"))
     cdir = Path(clip_dir) if clip_dir else path.parent / "clips" / "built"
+    user_dirs = tuple(Path(e).parent / "clips" / "built" for e in extra or ())
     return MoveLibrary(fps=fps, entry=entry, states=states, groups=groups, bridges=tuple(bridges),
-                       fatigue=tuple(fatigue), overspeed=overspeed, skill=skill, path=path, clip_dir=cdir)
+                       fatigue=tuple(fatigue), overspeed=overspeed, skill=skill, path=path, clip_dir=cdir,
+                       user_clip_dirs=user_dirs)
 
 
 def _hold(sd, frames, path, name):

@@ -39,18 +39,10 @@ def plan_for(score, library: MoveLibrary, react: bool = False):
     return resolve(score, library, react=react)
 
 
-def _clips_for(library: MoveLibrary, library_dirs=None) -> dict:
-    clips = library.load_clips()
-    for d in library_dirs or ():
-        from .clip import load_clip
-        for p in sorted((Path(d) / "clips" / "built").glob("*.npz")):
-            clips.setdefault(p.stem, load_clip(p))
-    return clips
-
-
 def timeline_for_plan(plan, library: MoveLibrary, library_dirs=None):
+    """Bake a plan with the library's clips (user libraries' clips included)."""
     from .bake import bake
-    return bake(plan, _clips_for(library, library_dirs), load_skeleton())
+    return bake(plan, library.load_clips(), load_skeleton())
 
 
 def timeline_for_score(path, react: bool = False, library_dirs=None):

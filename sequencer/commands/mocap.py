@@ -231,8 +231,13 @@ def bridge(a, b, frames, library_dir):
     exits = None
     if sa and sa.get("exit_frames") and sa.get("kind") == "loop" and sa.get("builtin"):
         exits = sa["exit_frames"]
+    n_a = ca.num_frames if ca.loop else ca.num_frames - 1
     n_b = cb.num_frames if cb.loop else cb.num_frames - 1
-    best = blend_points(ca, cb, sk, k=1, frames_a=exits, frames_b=range(n_b))[0]
+    # a one-shot is entered near its start and left near its end, so that a bridge in and
+    # a bridge out never cut the take down to nothing: the first / last third of it
+    frames_a = exits if exits else (range(n_a) if ca.loop else range(max(0, (2 * n_a) // 3), n_a + 1))
+    frames_b = range(n_b) if cb.loop else range(0, max(1, n_b // 3))
+    best = blend_points(ca, cb, sk, k=1, frames_a=frames_a, frames_b=frames_b)[0]
     name = f"{a}.to.{b}"
     br = build_bridge(ca, best.frame_a, cb, best.frame_b, sk, frames=frames, name=name)
     out = _clip_path(lib, name)
