@@ -43,14 +43,22 @@ def shortest_arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.where(zero[..., None], Q.identity(d.shape), q)
 
 
+# Which way each hinge's middle joint points, in the frame of the chain's first joint
+# (rest pose: knees forward +Z, elbows back -Z), so that IK never bends a hinge backwards.
+_HINGE_POLES = {"knee": (0.0, 0.0, 1.0), "elbow": (0.0, 0.0, -1.0)}
+
+
 def two_bone_ik(a: np.ndarray, b: np.ndarray, c: np.ndarray, target: np.ndarray,
-                pole: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                pole: np.ndarray | None = None, prefer_pole: bool = False,
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World rotation deltas that put the chain a-b-c's end c on ``target``.
 
     a, b, c : (N, 3) world positions of the root, middle and end joints of the chain
     target  : (N, 3) where c should go
     pole    : (N, 3) or (3,) optional direction to bend towards where the chain is straight
               (defaults to the current a->b offset off the a->target line, else +Z)
+    prefer_pole : bend towards ``pole`` always, not only where the chain is straight: a
+              hinge then never flips to the wrong side (knees forward, elbows back)
     returns : (delta_a (N, 4), delta_b (N, 4), new_b (N, 3)): pre-multiply the world
               rotation of joint a by delta_a and of joint b by delta_b. The bone lengths
               are kept; an unreachable target is approached along the a->target line.
@@ -77,6 +85,8 @@ def two_bone_ik(a: np.ndarray, b: np.ndarray, c: np.ndarray, target: np.ndarray,
     pp, ppn = _unit(pp)
     fallback = np.where((ppn > 1e-6)[..., None], pp, _unit(np.cross(d_dir, [1.0, 0.0, 0.0]))[0])
     perp = np.where((pn > 1e-6 * np.maximum(l1, _EPS))[..., None], perp, fallback)
+    if prefer_pole and pole is not None:
+        perp = np.where((ppn > 1e-6)[..., None], pp, perp)
     new_b = a + l1[..., None] * (np.cos(alpha)[..., None] * d_dir + np.sin(alpha)[..., None] * perp)
     new_c = a + d[..., None] * d_dir
     delta_a = shortest_arc(b - a, new_b - a)
@@ -104,7 +114,12 @@ def apply_two_bone_ik(skeleton, rotations: np.ndarray, world_rot: np.ndarray,
     w = np.broadcast_to(np.asarray(weight, dtype=np.float64), (F,))
     pa, pb, pc = positions[:, ia], positions[:, ib], positions[:, ic]
     goal = pc + w[:, None] * (np.asarray(target, dtype=np.float64) - pc)
-    da, db, _ = two_bone_ik(pa, pb, pc, goal)
+    pole_local = _HINGE_POLES.get(skeleton.names[ib].split("_")[0]) if hasattr(skeleton, "names") else None
+    if pole_local is not None:
+        pole = Q.rotate(world_rot[:, ia], np.asarray(pole_local, dtype=np.float64))
+        da, db, _ = two_bone_ik(pa, pb, pc, goal, pole=pole, prefer_pole=True)
+    else:
+        da, db, _ = two_bone_ik(pa, pb, pc, goal)
     wa = Q.multiply(da, world_rot[:, ia])
     wb = Q.multiply(db, world_rot[:, ib])
     wc = world_rot[:, ic]
