@@ -159,3 +159,42 @@ def test_every_clip_exports_to_bvh_and_reads_back(clips, skel, tmp_path):
         a = c.positions(skel)
         b = forward_kinematics(sk2, rot, tr)[0]
         assert np.max(np.abs(a - b)) < 2e-3, name
+
+
+# ---------------------------------------------------------------- floor work, measured
+def _touch(clip, skel, eff):
+    from sequencer.measures import touching
+    nf = None
+    if clip.loop:
+        r, t = clip.sample(np.array([float(clip.num_frames)]))
+        nf = forward_kinematics(skel, r, t)[0][0]
+    return touching(clip.positions(skel), skel.radius, skel.index(eff), 0.03, 0.02, nf)
+
+
+def test_something_is_on_the_floor_on_every_frame_of_every_clip(clips, skel):
+    from sequencer.measures import lowest_surface
+    for name, c in clips.items():
+        assert lowest_surface(c.positions(skel), skel.radius).max() <= 0.03, name
+
+
+def test_footwork_holds_the_floor_with_the_hands_and_steps_with_the_feet(clips, skel):
+    c = clips["footwork.sixstep"]
+    l, r = _touch(c, skel, "palm_l"), _touch(c, skel, "palm_r")
+    assert l.mean() >= 0.5 and r.mean() >= 0.5 and (l | r).all()
+    # six steps: each foot leaves the floor three times a cycle
+    for foot in ("foot_l", "foot_r"):
+        m = _touch(c, skel, foot)
+        lifts = int(np.sum(m & ~np.roll(m, -1)))
+        assert lifts == 3, (foot, lifts)
+
+
+def test_flare_always_has_a_hand_down_and_the_chair_freeze_holds_on_the_right_hand(clips, skel):
+    f = clips["flare"]
+    assert (_touch(f, skel, "palm_l") | _touch(f, skel, "palm_r")).all()
+    ch = clips["freeze.chair"]
+    assert _touch(ch, skel, "palm_r")[14:27].all()
+
+
+def test_bridges_play_the_source_on_so_the_first_step_matches_it(lib, clips, skel):
+    from sequencer.lint import _bridge_velocities
+    assert _bridge_velocities(lib, clips, skel, {}) == []
