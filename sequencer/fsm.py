@@ -32,12 +32,13 @@ from .plan import Plan, PlanWarning, RequestResult, Segment
 __all__ = ["Req", "Edge", "Graph", "Leg", "Route", "Playback", "Machine", "StepResult",
            "requests_from_score", "find_route", "step", "resolve", "resolve_requests",
            "DEFAULT_HOLD_S", "FROM_ANY_CROSSFADE_FRAMES", "RETIME_TOLERANCE",
-           "FINAL_LOOP_CYCLES", "SETTLE_CYCLES"]
+           "FINAL_LOOP_CYCLES", "SETTLE_CYCLES", "MIN_DWELL_CYCLES"]
 
 DEFAULT_HOLD_S = 1.0            # a freeze with no ``hold`` holds this long
 FROM_ANY_CROSSFADE_FRAMES = 6   # entering a from_any state (bail) blends over this many frames
 RETIME_TOLERANCE = 0.25         # arrive mode may stretch/squeeze the segment it leaves by this
 FINAL_LOOP_CYCLES = 2           # a last bare loop request plays this many cycles (no ``end``)
+MIN_DWELL_CYCLES = 1            # a loop request without x/for plays at least this many cycles
 SETTLE_CYCLES = 1               # after a last one-shot / bail, the entry state plays this many
 EPS = 1e-9
 
@@ -637,10 +638,13 @@ def _arrive(m: Machine, pb: Playback, pos: int, A: int, entry: float,
         elif q.for_s is not None:
             mn = _round(float(q.for_s) * g.fps)
         else:
-            mn = 0
+            # a bare loop request plays at least MIN_DWELL_CYCLES: leaving a requested move
+            # the moment it starts would honour the clock but not the choreographer
+            mn = MIN_DWELL_CYCLES * g.cycle_frames(X, rate)
         until = None
         if last and m.end_frame is None:
-            until = A + (mn if mn > 0 else FINAL_LOOP_CYCLES * g.cycle_frames(X, rate))
+            explicit = bool(q.cycles) or q.for_s is not None
+            until = A + (mn if explicit and mn > 0 else FINAL_LOOP_CYCLES * g.cycle_frames(X, rate))
         run = None
         if X in g.fatigue:
             run = pb.run_start if (continuing and pb.run_start is not None) else A

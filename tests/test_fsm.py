@@ -170,8 +170,9 @@ def test_arrive_mode_leaves_early_at_exit_point(lib):
 
 def test_arrive_mode_without_room_to_retime_begins_early_at_an_exit_point(lib):
     # from a one-frame-old rock segment no retime is possible: the latest exit that still
-    # arrives in time is taken and the move begins early (late_frames < 0, no warning)
-    plan = plan_of(lib, R(0, 0, "rock"), R(1, 8, "a"))
+    # arrives in time is taken and the move begins early (late_frames < 0, no warning).
+    # (for 0 s: no minimum dwell, so rock may be left at once)
+    plan = plan_of(lib, R(0, 0, "rock", for_s=0.0), R(1, 8, "a"))
     assert plan.segments[0].end_frame == 0 or plan.segments[0].state == "rock->a"
     assert plan.requests[1].start_frame <= 8
     assert not any("late" in w.message for w in plan.warnings)
@@ -194,8 +195,9 @@ def test_lateness_reported_in_frames_and_seconds(lib):
 
 
 def test_request_impossible_to_reach_on_time_starts_as_soon_as_possible(lib):
-    # a at 0, hs.drill at 2: the route takes longer; leave at a's first exit point
-    plan = plan_of(lib, R(0, 0, "a"), R(1, 2, "hs.drill"))
+    # a at 0 (for 0 s: no minimum dwell), hs.drill at 2: the route takes longer; leave at
+    # a's first exit point
+    plan = plan_of(lib, R(0, 0, "a", for_s=0.0), R(1, 2, "hs.drill"))
     assert plan.segments[0].state == "a->hs.tick"  # left a at once (its exit point 0)
     assert plan.requests[1].start_frame == 4 + 2 + 2
     assert plan.requests[1].late_frames == 6
@@ -209,6 +211,14 @@ def test_request_waits_in_queue_until_x3_completes(lib):
     assert plan.requests[2].start_frame > plan.requests[1].start_frame  # in order
     dec = [t for t in plan.trace if t["decision"] == "depart"][0]
     assert dec["frame"] == 30 and dec["queue"] == [1, 2]
+
+
+def test_bare_loop_request_plays_at_least_one_cycle_before_the_next(lib):
+    # a at 0, rock wanted at 3: a still plays one whole cycle (10 frames); rock is late
+    plan = plan_of(lib, R(0, 0, "a"), R(1, 3, "rock"))
+    a = plan.segments[0]
+    assert a.state == "a" and a.end_frame - a.start_frame >= 10
+    assert plan.requests[1].late_frames > 0
 
 
 def test_for_duration_is_a_minimum(lib):
