@@ -8,6 +8,9 @@ range looks exactly as it does in the full render). Then, chunk by chunk, forwar
 kinematics gives every joint's world matrix; the render thread poses the nodes and
 reads the image back, and a writer thread (bounded queue) composites the background,
 draws the HUD and encodes. Memory stays flat whatever the length.
+
+``TimelineFrames`` is that per-timeline setup and frame source on its own, for callers
+that stream frames somewhere else (``sequencer.reel`` puts several into one MP4).
 """
 from __future__ import annotations
 
@@ -29,7 +32,7 @@ from .writers import (ExrSequenceWriter, Mp4Writer, PngSequenceWriter, ThreadedW
                       sequence_path)
 
 __all__ = ["render_timeline", "render_still", "RenderReport", "FORMATS", "joint_matrices",
-           "sequence_pattern"]
+           "sequence_pattern", "TimelineFrames"]
 
 FORMATS = ("mp4", "exr", "png")
 # llvmpipe pays ~70 ms a 1280x720 frame for 4x MSAA; off by default (the grid lines are
@@ -88,17 +91,91 @@ def _check(timeline, fmt, size, frames, camera) -> tuple[int, int]:
     return a, b
 
 
-def _progress(enabled, total):
+def _progress(enabled, total, label: str = "render"):
     from rich.console import Console
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                TimeElapsedColumn, TimeRemainingColumn)
     console = Console(stderr=True)
     if enabled is None:
         enabled = console.is_terminal
-    return Progress(TextColumn("render"), BarColumn(), MofNCompleteColumn(),
+    return Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(),
                     TextColumn("{task.fields[fps]:5.1f} fps"), TimeElapsedColumn(),
                     TextColumn("eta"), TimeRemainingColumn(), console=console,
                     disable=not enabled, transient=False)
+
+
+class TimelineFrames:
+    """One timeline made ready to render: its camera path, stage, scene, background, HUD.
+
+    Rendering and finishing are split so that a writer thread can do the second:
+
+    render(ks, depth, ids) : yields (k, payload) for timeline frames ks, on the calling
+        (GL) thread; payload {"rgba": (H, W, 4) uint8 premultiplied sRGB, transparent
+        background} plus "depth" (H, W) float32 metres and "ids" (H, W) uint32 when asked
+    finish(k, payload)     : -> (H, W, 3) uint8, the rgba over the background gradient with
+        the HUD drawn when ``hud``; touches no GL, so any thread may call it
+    close()                : releases the GL context (also as a context manager)
+
+    The camera path and the stage come from the whole timeline, so any frame looks the
+    same whichever range is rendered. ``render_timeline`` and ``sequencer.reel`` use it.
+    """
+
+    def __init__(self, timeline, size=(1280, 720), camera: str = "follow", hud: bool = False,
+                 shadows: bool = True, msaa: int = DEFAULT_MSAA,
+                 character: Path = DEFAULT_CHARACTER_PATH):
+        from .scene import DancerScene, background_gradient
+        tl = self.timeline = timeline
+        self.size = (int(size[0]), int(size[1]))
+        self.hud = bool(hud)
+        pos = np.asarray(tl.positions, dtype=np.float64)
+        self.cam = camera_path(camera, pos, tl.fps, self.size[0] / self.size[1])
+        stage = stage_bounds(pos[:, :, [0, 2]].reshape(-1, 2), STAGE)
+        self.segments = plan_segments(tl.plan_json)
+        self.seg_index = np.asarray(tl.segment)
+        self.scene = DancerScene(tl.skeleton.names, stage, self.size, self.cam.yfov,
+                                 self.cam.znear, self.cam.zfar, character, shadows=shadows,
+                                 msaa=msaa)
+        self.scene.fit_shadow(tl.positions)
+        self.bg = background_gradient(self.size[0], self.size[1], STAGE)
+
+    def id_names(self) -> dict[int, str]:
+        return self.scene.id_names(self.timeline.skeleton.names)
+
+    def render(self, ks, depth: bool = False, ids: bool = False):
+        ks = np.asarray(list(ks), dtype=np.int64)
+        tl = self.timeline
+        for c0 in range(0, len(ks), _CHUNK):
+            chunk = ks[c0:c0 + _CHUNK]
+            mats = joint_matrices(tl.skeleton, tl.rotations[chunk], tl.root_translation[chunk])
+            for i, k in enumerate(chunk):
+                self.scene.set_pose(mats[i], self.cam.poses[k])
+                rgba, z = self.scene.render(depth=depth)
+                payload = {"rgba": rgba}
+                if depth:
+                    payload["depth"] = z
+                if ids:
+                    payload["ids"] = self.scene.render_ids()
+                elif depth:
+                    payload["ids"] = None
+                yield int(k), payload
+
+    def finish(self, k: int, payload) -> np.ndarray:
+        from .scene import composite_over
+        rgb = composite_over(payload["rgba"], self.bg)
+        if self.hud:
+            tl = self.timeline
+            draw_hud(rgb, hud_lines(self.segments, int(self.seg_index[k]), k, tl.fps,
+                                    tl.num_frames))
+        return rgb
+
+    def close(self) -> None:
+        self.scene.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def render_timeline(timeline, out, fmt: str = "mp4", size=(1280, 720), frames=None,
@@ -142,63 +219,39 @@ def render_timeline(timeline, out, fmt: str = "mp4", size=(1280, 720), frames=No
         return RenderReport([], 0, skipped, time.perf_counter() - t0)
     _check_output_dir(out)
 
-    tl = timeline
-    sk = tl.skeleton
-    aspect = size[0] / size[1]
-    cam = camera_path(camera, np.asarray(tl.positions, dtype=np.float64), tl.fps, aspect)
-    pos = np.asarray(tl.positions)
-    stage = stage_bounds(pos[:, :, [0, 2]].reshape(-1, 2), STAGE)
-    segments = plan_segments(tl.plan_json)
-    seg_index = np.asarray(tl.segment)
-
-    from .scene import DancerScene, background_gradient, composite_over
-    scene = DancerScene(sk.names, stage, size, cam.yfov, cam.znear, cam.zfar, character,
-                        shadows=shadows, msaa=msaa)
-    scene.fit_shadow(tl.positions)
-    bg = background_gradient(size[0], size[1], STAGE)
-
-    if fmt == "mp4":
-        base = Mp4Writer(out, size, tl.fps)
-    elif fmt == "png":
-        base = PngSequenceWriter(out)
-    else:
-        base = ExrSequenceWriter(out, scene.id_names(sk.names) if id_channel else None)
-
-    def finish(k, payload):
-        if fmt == "exr":
-            return payload
-        rgb = composite_over(payload["rgba"], bg)
-        if hud:
-            draw_hud(rgb, hud_lines(segments, int(seg_index[k]), k, tl.fps, tl.num_frames))
-        return {"rgb": rgb}
-
-    writer = ThreadedWriter(base, finish)
-    prog = _progress(progress, len(todo))
+    frames_of = TimelineFrames(timeline, size, camera, hud, shadows, msaa, character)
     try:
-        with prog:
-            task = prog.add_task("render", total=len(todo), fps=0.0)
-            t_start = time.perf_counter()
-            done = 0
-            for c0 in range(0, len(todo), _CHUNK):
-                ks = np.asarray(todo[c0:c0 + _CHUNK])
-                mats = joint_matrices(sk, tl.rotations[ks], tl.root_translation[ks])
-                for i, k in enumerate(ks):
-                    scene.set_pose(mats[i], cam.poses[k])
-                    rgba, depth = scene.render(depth=fmt == "exr")
-                    payload = {"rgba": rgba}
-                    if fmt == "exr":
-                        payload["depth"] = depth
-                        payload["ids"] = scene.render_ids() if id_channel else None
-                    writer.put(int(k), payload)
+        if fmt == "mp4":
+            base = Mp4Writer(out, size, timeline.fps)
+        elif fmt == "png":
+            base = PngSequenceWriter(out)
+        else:
+            base = ExrSequenceWriter(out, frames_of.id_names() if id_channel else None)
+
+        def finish(k, payload):
+            if fmt == "exr":
+                return payload
+            return {"rgb": frames_of.finish(k, payload)}
+
+        writer = ThreadedWriter(base, finish)
+        prog = _progress(progress, len(todo))
+        try:
+            with prog:
+                task = prog.add_task("render", total=len(todo), fps=0.0)
+                t_start = time.perf_counter()
+                done = 0
+                for k, payload in frames_of.render(todo, depth=fmt == "exr",
+                                                   ids=fmt == "exr" and id_channel):
+                    writer.put(k, payload)
                     done += 1
                     el = time.perf_counter() - t_start
                     prog.update(task, advance=1, fps=done / el if el > 0 else 0.0)
-            paths = writer.close()
-    except BaseException:
-        writer.abort()
-        raise
+                paths = writer.close()
+        except BaseException:
+            writer.abort()
+            raise
     finally:
-        scene.close()
+        frames_of.close()
     return RenderReport(list(paths), len(todo), skipped, time.perf_counter() - t0)
 
 
