@@ -58,7 +58,8 @@ def library_tables(library) -> list:
               default=None, help="library folder (library.toml + clips/built/); default: built-in")
 @click.option("--sheet", "sheet_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="write a contact sheet per clip (8 stills) into this folder")
-def moves(library_dir: Path | None, sheet_dir: Path | None) -> None:
+@click.option("--stick", is_flag=True, help="draw matplotlib stick figures instead of rendering")
+def moves(library_dir: Path | None, sheet_dir: Path | None, stick: bool) -> None:
     """List the move library's states, groups, bridges and limits."""
     from .lint import _console, open_library
 
@@ -68,14 +69,10 @@ def moves(library_dir: Path | None, sheet_dir: Path | None) -> None:
         console.print(t)
     if sheet_dir is None:
         return
-    try:
-        # the stick-figure sheet (matplotlib) until the renderer replaces it
+    if stick:  # matplotlib stick figures, with the measured contacts marked
         from ..authoring.sheet import contact_sheet
-    except ModuleNotFoundError as e:
-        if e.name not in ("sequencer.authoring", "sequencer.authoring.sheet"):
-            raise
-        raise click.ClickException("contact sheets need sequencer.authoring.sheet "
-                                   "(contact_sheet), which is not there yet") from None
+    else:      # the real renderer: the dancer, the stage, a fixed camera
+        from ..render.sheet import clip_sheet as contact_sheet
     from ..lint import load_available_clips
 
     clips = load_available_clips(library)

@@ -19,7 +19,7 @@ from .hud import draw_hud, hud_lines, plan_segments
 from .scene_spec import STAGE, stage_bounds
 from .writers import temp_path
 
-__all__ = ["contact_sheet", "evenly_spaced_frames"]
+__all__ = ["contact_sheet", "evenly_spaced_frames", "clip_timeline", "clip_sheet"]
 
 
 def evenly_spaced_frames(num_frames: int, count: int) -> list[int]:
@@ -73,6 +73,30 @@ def contact_sheet(timeline, out, frames=None, size=(1280, 720), cols: int = 4,
         if tmp.exists():
             tmp.unlink()
     return out
+
+
+def clip_timeline(clip, skeleton):
+    """A Timeline of one clip's own samples (a loop's cycle, a one-shot's every frame), at
+    the clip's fps rounded, with a one-segment plan naming the clip."""
+    import json
+    from ..kinematics import forward_kinematics
+    from ..timeline import Timeline
+    n = clip.num_frames
+    pos, _ = forward_kinematics(skeleton, clip.rotations, clip.root_translation)
+    kind = "bridge" if "." in clip.name and ".to." in clip.name or clip.name.startswith("drop.") \
+        or clip.name == "getup" else "move"
+    plan = {"fps": int(round(clip.fps)), "frames": n,
+            "segments": [{"start_frame": 0, "end_frame": n, "state": clip.name, "clip": clip.name,
+                          "kind": kind, "cause": "request", "limit": None, "reason": "contact sheet"}]}
+    return Timeline(int(round(clip.fps)), skeleton, clip.rotations, clip.root_translation,
+                    pos.astype(np.float32), np.zeros(n, np.int32), json.dumps(plan))
+
+
+def clip_sheet(clip, skeleton, out, n: int = 8, camera: str = "front") -> Path:
+    """The contact sheet of one clip: n stills from a fixed camera, with the real renderer."""
+    tl = clip_timeline(clip, skeleton)
+    return contact_sheet(tl, out, frames=evenly_spaced_frames(tl.num_frames, n), cols=4,
+                         camera=camera, tile_width=400)
 
 
 def main(argv=None) -> None:
