@@ -541,7 +541,7 @@ def test_builtin_library_lints_clean():
     assert rep.ok, f"{len(rep.violations)} violation(s):\n" + rep.format()
 
 
-def test_moves_sheet_writes_one_sheet_per_clip(tmp_path, monkeypatch, capsys):
+def test_moves_sheet_stick_writes_one_stick_sheet_per_clip(tmp_path, monkeypatch, capsys):
     import sys
     import types
     calls = []
@@ -557,7 +557,19 @@ def test_moves_sheet_writes_one_sheet_per_clip(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "sequencer.authoring.sheet", fake)
     d = write_library(tmp_path / "lib", good_clips())
     out = tmp_path / "sheets"
-    assert run_cli(["moves", "--library", str(d), "--sheet", str(out)]) == 0
+    assert run_cli(["moves", "--library", str(d), "--sheet", str(out), "--stick"]) == 0
     assert sorted(calls) == [("spin", "spin.png", 8), ("stand", "stand.png", 8),
                              ("stand.to.spin", "stand.to.spin.png", 8)]
     assert (out / "stand.png").exists()
+
+
+@pytest.mark.render
+def test_moves_sheet_renders_one_real_sheet_per_clip(tmp_path):
+    from PIL import Image
+    d = write_library(tmp_path / "lib", good_clips())
+    out = tmp_path / "sheets"
+    assert run_cli(["moves", "--library", str(d), "--sheet", str(out)]) == 0
+    names = sorted(p.name for p in out.glob("*.png"))
+    assert names == ["spin.png", "stand.png", "stand.to.spin.png"]
+    im = np.asarray(Image.open(out / "spin.png").convert("RGB"))
+    assert im.shape[1] > 1000 and im.std() > 10  # a grid of rendered stills, not a blank
