@@ -46,6 +46,32 @@ def shortest_arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 # Which way each hinge's middle joint points, in the frame of the chain's first joint
 # (rest pose: knees forward +Z, elbows back -Z), so that IK never bends a hinge backwards.
 _HINGE_POLES = {"knee": (0.0, 0.0, 1.0), "elbow": (0.0, 0.0, -1.0)}
+# Each hinge's axis in the frame of the chain's first joint (a positive bend turns the
+# lower bone about it); the linter measures hyperextension about the same axes.
+_HINGE_AXES = {"knee_l": (1.0, 0.0, 0.0), "knee_r": (1.0, 0.0, 0.0),
+               "elbow_l": (0.0, -1.0, 0.0), "elbow_r": (0.0, 1.0, 0.0)}
+
+
+def _untwist(wa, wb, pa, new_b, goal, wb_old, bc_old, hinge_local):
+    """Twist the upper bone about itself so its hinge axis is normal to the plane of the
+    solved limb, on the side of a positive bend (u x s), then re-aim the lower bone at the
+    goal. Without it a solved knee can sit in a thigh twisted so that the bend measures as
+    bending backwards."""
+    u, _ = _unit(new_b - pa)
+    sdir, _ = _unit(goal - new_b)
+    want, wn = _unit(np.cross(u, sdir))
+    cur = Q.rotate(wa, np.asarray(hinge_local, dtype=np.float64))
+    cur = cur - np.sum(cur * u, axis=-1, keepdims=True) * u
+    cur, cn = _unit(cur)
+    ok = (wn > 1e-6) & (cn > 1e-6)
+    twist = shortest_arc(cur, want)
+    twist = np.where(ok[..., None], twist, Q.identity(twist.shape[:-1]))
+    wa2 = Q.multiply(twist, wa)
+    wb2 = Q.multiply(twist, wb)
+    # the lower bone's end must still reach the goal
+    carried = Q.rotate(Q.multiply(wb2, Q.inverse(wb_old)), bc_old)
+    wb2 = Q.multiply(shortest_arc(carried, goal - new_b), wb2)
+    return wa2, wb2
 
 
 def two_bone_ik(a: np.ndarray, b: np.ndarray, c: np.ndarray, target: np.ndarray,
@@ -114,14 +140,18 @@ def apply_two_bone_ik(skeleton, rotations: np.ndarray, world_rot: np.ndarray,
     w = np.broadcast_to(np.asarray(weight, dtype=np.float64), (F,))
     pa, pb, pc = positions[:, ia], positions[:, ib], positions[:, ic]
     goal = pc + w[:, None] * (np.asarray(target, dtype=np.float64) - pc)
-    pole_local = _HINGE_POLES.get(skeleton.names[ib].split("_")[0]) if hasattr(skeleton, "names") else None
+    name = skeleton.names[ib] if hasattr(skeleton, "names") else ""
+    pole_local = _HINGE_POLES.get(name.split("_")[0])
     if pole_local is not None:
         pole = Q.rotate(world_rot[:, ia], np.asarray(pole_local, dtype=np.float64))
-        da, db, _ = two_bone_ik(pa, pb, pc, goal, pole=pole, prefer_pole=True)
+        da, db, new_b = two_bone_ik(pa, pb, pc, goal, pole=pole, prefer_pole=True)
     else:
-        da, db, _ = two_bone_ik(pa, pb, pc, goal)
+        da, db, new_b = two_bone_ik(pa, pb, pc, goal)
     wa = Q.multiply(da, world_rot[:, ia])
     wb = Q.multiply(db, world_rot[:, ib])
+    hinge_local = _HINGE_AXES.get(name)
+    if hinge_local is not None:
+        wa, wb = _untwist(wa, wb, pa, new_b, goal, world_rot[:, ib], pc - pb, hinge_local)
     wc = world_rot[:, ic]
     out = np.array(rotations, dtype=np.float64, copy=True)
     pa_idx = skeleton.parents[ia]
