@@ -2,9 +2,11 @@
 
 The glTF holds the skeleton as a node hierarchy (one node per joint, rest offsets as
 translations), the animation as one glTF animation sampled at the score's fps (root
-translation + every joint's rotation, LINEAR), and, when the character asset exists
-(assets/character/dancer.glb), its rigid body parts parented to their bones; otherwise
-a small marker mesh on each joint so the skeleton shows in any viewer. Written with
+translation + every joint's rotation, LINEAR), and the render character
+(assets/character/dancer.glb): its rigid body parts, each a mesh on its joint's node, so
+the dancer in a glTF viewer is the dancer of the video (the same rigid-part choice as the
+renderer; see sequencer/render/scene_spec.py). Without the character, a small marker mesh
+on each joint shows the skeleton. Written with
 pygltflib (a well-kept glTF library) rather than by hand.
 """
 from __future__ import annotations
@@ -53,8 +55,30 @@ def _marker_mesh(size: float = 0.025):
     return v, f.reshape(-1)
 
 
-def export_glb(tl, path) -> None:
-    """Write the timeline as a binary glTF 2.0 file, atomically."""
+def _character_parts(path) -> dict:
+    """joint name -> (positions (V,3) f32, normals (V,3) f32, colours (V,4) f32, indices (3F,) u32)
+    of the render character's rigid parts, in each joint's rest frame; {} when absent."""
+    path = Path(path) if path else None
+    if path is None or not path.exists():
+        return {}
+    import trimesh
+    scene = trimesh.load(str(path), force="scene", process=False)
+    out = {}
+    for name, g in scene.geometry.items():
+        col = np.asarray(g.visual.vertex_colors, dtype=np.float32)[:, :4] / 255.0 \
+            if hasattr(g.visual, "vertex_colors") else np.ones((len(g.vertices), 4), np.float32)
+        out[name] = (np.asarray(g.vertices, np.float32), np.asarray(g.vertex_normals, np.float32),
+                     np.ascontiguousarray(col, dtype=np.float32),
+                     np.asarray(g.faces, np.uint32).reshape(-1))
+    return out
+
+
+DEFAULT_CHARACTER = Path(__file__).resolve().parent.parent / "assets" / "character" / "dancer.glb"
+
+
+def export_glb(tl, path, character=DEFAULT_CHARACTER) -> None:
+    """Write the timeline as a binary glTF 2.0 file, atomically. ``character``: the render
+    character's glb (rigid parts per joint); None exports a marker per joint instead."""
     import pygltflib as G
 
     path = Path(path)
@@ -80,17 +104,37 @@ def export_glb(tl, path) -> None:
                                     type=type_ or {1: G.SCALAR, 3: G.VEC3, 4: G.VEC4}[ncomp], **kw))
         return len(accessors) - 1
 
-    mv, mi = _marker_mesh()
-    pos_acc = add(mv, target=G.ARRAY_BUFFER, minmax=True)
-    idx_acc = add(mi, target=G.ELEMENT_ARRAY_BUFFER, comp=G.UNSIGNED_SHORT, type_=G.SCALAR)
-    meshes = [G.Mesh(name="joint_marker", primitives=[G.Primitive(attributes=G.Attributes(POSITION=pos_acc),
-                                                                    indices=idx_acc, material=0)])]
     materials = [G.Material(name="joint", pbrMetallicRoughness=G.PbrMetallicRoughness(
-        baseColorFactor=[0.9, 0.45, 0.1, 1.0], metallicFactor=0.0, roughnessFactor=0.7))]
+        baseColorFactor=[0.9, 0.45, 0.1, 1.0], metallicFactor=0.0, roughnessFactor=0.7)),
+        G.Material(name="dancer", pbrMetallicRoughness=G.PbrMetallicRoughness(
+            baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.6))]
+    meshes = []
+    mesh_of: dict[str, int] = {}
+    parts = _character_parts(character)
+    if parts:
+        # the rigid body parts of the render character, each riding its joint's node
+        for jname, (v, n, c, f) in parts.items():
+            if jname not in sk.names:
+                continue
+            attrs = G.Attributes(POSITION=add(v, target=G.ARRAY_BUFFER, minmax=True),
+                                 NORMAL=add(n, target=G.ARRAY_BUFFER),
+                                 COLOR_0=add(c, target=G.ARRAY_BUFFER))
+            idx = add(f, target=G.ELEMENT_ARRAY_BUFFER, comp=G.UNSIGNED_INT, type_=G.SCALAR)
+            meshes.append(G.Mesh(name=jname, primitives=[G.Primitive(attributes=attrs, indices=idx,
+                                                                     material=1)]))
+            mesh_of[jname] = len(meshes) - 1
+    else:
+        mv, mi = _marker_mesh()
+        pos_acc = add(mv, target=G.ARRAY_BUFFER, minmax=True)
+        idx_acc = add(mi, target=G.ELEMENT_ARRAY_BUFFER, comp=G.UNSIGNED_SHORT, type_=G.SCALAR)
+        meshes.append(G.Mesh(name="joint_marker", primitives=[
+            G.Primitive(attributes=G.Attributes(POSITION=pos_acc), indices=idx_acc, material=0)]))
+        mesh_of = {n: 0 for n in sk.names}
     nodes = []
     for j in range(J):
         off = sk.offsets[j] if sk.parents[j] >= 0 else np.asarray(tl.root_translation[0], float)
-        nodes.append(G.Node(name=sk.names[j], translation=[float(x) for x in off], mesh=0, children=[]))
+        nodes.append(G.Node(name=sk.names[j], translation=[float(x) for x in off],
+                            mesh=mesh_of.get(sk.names[j]), children=[]))
     for j in range(J):
         p = int(sk.parents[j])
         if p >= 0:
@@ -141,7 +185,7 @@ def read_glb_positions(path) -> tuple[list[str], np.ndarray, float]:
         a = g.accessors[ai]
         bv = g.bufferViews[a.bufferView]
         n = {G.SCALAR: 1, G.VEC3: 3, G.VEC4: 4}[a.type]
-        dt = {G.FLOAT: np.float32, G.UNSIGNED_SHORT: np.uint16}[a.componentType]
+        dt = {G.FLOAT: np.float32, G.UNSIGNED_SHORT: np.uint16, G.UNSIGNED_INT: np.uint32}[a.componentType]
         arr = np.frombuffer(blob, dtype=dt, count=a.count * n, offset=(bv.byteOffset or 0) + (a.byteOffset or 0))
         return arr.reshape(a.count, n) if n > 1 else arr
 

@@ -45,6 +45,27 @@ def test_glb_is_valid_gltf_with_one_animation(tmp_path):
     assert p.read_bytes()[:4] == b"glTF"
 
 
+def test_glb_carries_the_render_character_on_its_joints(tmp_path):
+    import pygltflib as G
+    import trimesh
+    p = tmp_path / "t.glb"
+    export_glb(moving_timeline(), p)
+    g = G.GLTF2().load_binary(str(p))
+    named = {g.nodes[i].name for i, n in enumerate(g.nodes) if n.mesh is not None}
+    assert {"head", "spine_3", "knee_l", "foot_r", "palm_l"} <= named
+    assert all(g.meshes[n.mesh].name == n.name for n in g.nodes if n.mesh is not None)
+    scene = trimesh.load(str(p), force="scene")  # another glTF reader opens it
+    assert len(scene.geometry) == len(named)
+
+
+def test_glb_without_a_character_marks_each_joint(tmp_path):
+    import pygltflib as G
+    p = tmp_path / "t.glb"
+    export_glb(moving_timeline(), p, character=None)
+    g = G.GLTF2().load_binary(str(p))
+    assert len(g.meshes) == 1 and all(n.mesh == 0 for n in g.nodes)
+
+
 def test_bvh_export_reimports_to_the_same_world_positions(tmp_path):
     from sequencer.bvh import read_generic_bvh
     from sequencer.export import export_bvh

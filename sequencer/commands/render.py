@@ -121,49 +121,35 @@ def render(source, out, fmt, size, frames, camera, hud, still, resume, no_shadow
 
     with sigterm_as_interrupt():
         tl = _load(source, react=react, library_dirs=library_dirs)
-        if engine != "pyrender":
-            _render_bpy(tl, out, fmt, wh, frames, camera, hud, still, engine, samples, denoise,
-                        quiet, stem)
-            return
-        from ..render.loop import render_still, render_timeline
+        if engine == "pyrender":
+            from ..render.loop import render_still, render_timeline
+        else:  # the same render through Blender (bpy in a subprocess)
+            from ..render.blender import render_timeline_bpy
+            bpy_opts = dict(engine=engine, samples=samples, denoise=denoise)
         if still is not None:
             if not 0 <= still < tl.num_frames:
                 raise click.BadParameter(f"frame {still} is outside 0..{tl.num_frames - 1}",
                                          param_hint="'--still'")
             target = Path(out) if out else Path("renders") / f"{stem}.{still:04d}.png"
-            render_still(tl, target, still, size=wh, camera=camera, hud=bool(hud),
-                         shadows=not no_shadows, msaa=4 if msaa is None else int(msaa))
+            if engine == "pyrender":
+                render_still(tl, target, still, size=wh, camera=camera, hud=bool(hud),
+                             shadows=not no_shadows, msaa=4 if msaa is None else int(msaa))
+            else:
+                render_timeline_bpy(tl, target, fmt="png", size=wh, camera=camera, still=still,
+                                    hud=bool(hud), progress=not quiet, **bpy_opts)
             click.echo(f"wrote {target}")
             return
         rng = parse_frames(frames, tl.num_frames) if frames else None
         if out is None:
             out = Path("renders") / (f"{stem}.mp4" if fmt == "mp4" else f"{stem}.####.{fmt}")
-        rep = render_timeline(tl, out, fmt=fmt, size=wh, frames=rng, camera=camera, hud=hud,
-                              shadows=not no_shadows, progress=False if quiet else None,
-                              resume=resume, **({} if msaa is None else {"msaa": int(msaa)}))
+        if engine == "pyrender":
+            rep = render_timeline(tl, out, fmt=fmt, size=wh, frames=rng, camera=camera, hud=hud,
+                                  shadows=not no_shadows, progress=False if quiet else None,
+                                  resume=resume, **({} if msaa is None else {"msaa": int(msaa)}))
+        else:
+            rep = render_timeline_bpy(tl, out, fmt=fmt, size=wh, frames=rng, camera=camera, hud=hud,
+                                      progress=not quiet, **bpy_opts)
     where = rep.paths[0] if fmt == "mp4" and rep.paths else out
     extra = f", {rep.skipped} already there" if rep.skipped else ""
     click.echo(f"wrote {where}: {rep.frames} frames in {rep.seconds:.1f} s "
-               f"({rep.fps:.1f} fps){extra}")
-
-
-def _render_bpy(tl, out, fmt, wh, frames, camera, hud, still, engine, samples, denoise, quiet, stem):
-    """The same render through Blender (sequencer.render.blender, bpy in a subprocess)."""
-    from ..render.blender import render_timeline_bpy
-    if still is not None:
-        if not 0 <= still < tl.num_frames:
-            raise click.BadParameter(f"frame {still} is outside 0..{tl.num_frames - 1}",
-                                     param_hint="'--still'")
-        target = Path(out) if out else Path("renders") / f"{stem}.{still:04d}.png"
-        render_timeline_bpy(tl, target, fmt="png", size=wh, camera=camera, engine=engine,
-                            samples=samples, denoise=denoise, progress=not quiet, still=still,
-                            hud=bool(hud))
-        click.echo(f"wrote {target}")
-        return
-    rng = parse_frames(frames, tl.num_frames) if frames else None
-    if out is None:
-        out = Path("renders") / (f"{stem}.mp4" if fmt == "mp4" else f"{stem}.####.{fmt}")
-    rep = render_timeline_bpy(tl, out, fmt=fmt, size=wh, frames=rng, camera=camera, engine=engine,
-                              samples=samples, denoise=denoise, progress=not quiet, hud=hud)
-    where = rep.paths[0] if fmt == "mp4" and rep.paths else out
-    click.echo(f"wrote {where}: {rep.frames} frames in {rep.seconds:.1f} s ({rep.fps:.2f} fps, {engine})")
+               f"({rep.fps:.1f} fps, {engine}){extra}")
