@@ -155,7 +155,8 @@ def test_still_writes_one_png(tmp_path, tl_path):
 @pytest.mark.parametrize("sig, fmt", [(signal.SIGINT, "mp4"), (signal.SIGTERM, "png")])
 def test_interrupted_render_leaves_no_partial_file_and_exits_130(tmp_path, sig, fmt):
     long = tmp_path / "long.npz"
-    save_timeline(synthetic_timeline(2400, fps=24), long)
+    # long enough that it cannot finish before the signal, even on a loaded machine
+    save_timeline(synthetic_timeline(12000, fps=24), long)
     out = tmp_path / "out" / f"take.{fmt}"
     proc = subprocess.Popen([sys.executable, "-m", "sequencer.cli", "render", str(long), "-o",
                              str(out), "--size", "160x90", "--no-shadows"], cwd=ROOT,
