@@ -56,23 +56,9 @@ def cli():
     """sequencer: turn breakdance scores into pose timelines and video."""
 
 
-def _interruptible() -> None:
-    """Ctrl-C and SIGTERM both raise KeyboardInterrupt, so every command cleans up (no
-    partial files) and exits 130 — also when started from a shell that ignores SIGINT
-    for background jobs, where Python would otherwise keep SIG_IGN."""
-    import signal
-
-    def on_term(signum, frame):
-        raise KeyboardInterrupt
-    try:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.signal(signal.SIGTERM, on_term)
-    except ValueError:  # not the main thread (embedded use): leave the handlers alone
-        pass
-
-
 def main(argv=None) -> None:
-    _interruptible()
+    from . import interrupt
+    interrupt.install()  # Ctrl-C and SIGTERM: clean up, exit 130
     try:
         cli.main(args=argv, prog_name="sequence", standalone_mode=False)
     except SequencerError as e:

@@ -40,6 +40,7 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
+from .interrupt import check as check_interrupt
 from .errors import Diagnostic, RenderError, SequencerError
 
 __all__ = ["ReelEntry", "ReelReport", "load_reel", "title_card", "Crossfader", "crossfade",
@@ -406,6 +407,7 @@ def render_reel(entries: list[ReelEntry], out, size=(1280, 720), camera: str = "
                 with TimelineFrames(e.timeline, (w, h), camera, hud, shadows, msaa,
                                     character) as src:
                     for k, payload in src.render(range(p.frames)):
+                        check_interrupt()
                         writer.put(k, (j, None, src, payload))
                         rendered += 1
                         el = time.perf_counter() - t_start

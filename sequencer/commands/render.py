@@ -1,9 +1,7 @@
 """`sequence render SCORE_OR_TIMELINE`: render a score or a baked timeline to video or frames."""
 from __future__ import annotations
 
-import contextlib
 import re
-import signal
 from pathlib import Path
 
 import click
@@ -42,20 +40,8 @@ def parse_frames(text: str, num_frames: int) -> tuple[int, int]:
     return a, b
 
 
-@contextlib.contextmanager
-def sigterm_as_interrupt():
-    """SIGTERM raises KeyboardInterrupt (like Ctrl-C), so cleanup runs and we exit 130."""
-    def handler(signum, frame):
-        raise KeyboardInterrupt
-    try:
-        old = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
+# SIGINT/SIGTERM -> KeyboardInterrupt inside the block (kept under this name for reel)
+from ..interrupt import interruptible as sigterm_as_interrupt  # noqa: E402
 
 
 def _load(source: str, react: bool = False, library_dirs=()):

@@ -61,6 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..interrupt import check as _check_interrupt, interruptible
 from ..errors import RenderError
 
 __all__ = ["render_timeline_bpy", "export_blend", "ENGINES", "FORMATS", "build_job"]
@@ -205,23 +206,6 @@ def _child_env() -> dict:
     return env
 
 
-@contextlib.contextmanager
-def _sigterm_as_interrupt():
-    """Inside: SIGTERM raises KeyboardInterrupt in the main thread (as Ctrl-C does)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt
-
-    old = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
-
-
 def _kill(proc: subprocess.Popen) -> None:
     if proc.poll() is not None:
         return
@@ -246,6 +230,7 @@ def _run_worker(job: dict, arrays: dict, tmpdir: Path, on_frame=None, label: str
                             text=True, errors="replace", bufsize=1, start_new_session=True)
     try:
         for line in proc.stdout:
+            _check_interrupt()
             line = line.rstrip("\n")
             if line.startswith("@@SEQ "):
                 words = line.split(" ", 5)
@@ -488,7 +473,7 @@ def render_timeline_bpy(timeline, out_path, fmt: str = "mp4", size=(1280, 720), 
             tmpdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="sequencer-bpy-")))
             job["out_dir"] = str(tmpdir / "frames")
             (tmpdir / "frames").mkdir()
-            stack.enter_context(_sigterm_as_interrupt())
+            stack.enter_context(interruptible())
             bar = stack.enter_context(_progress(progress, b - a, f"{engine} {w}x{h}"))
             task = bar.add_task("render", total=b - a)
 
@@ -534,7 +519,7 @@ def export_blend(timeline, path, size=(1280, 720), camera: str = "follow", sampl
     os.unlink(tmp)  # Blender would keep the empty placeholder as a .blend1 backup
     try:
         job["blend_path"] = str(tmp)
-        with tempfile.TemporaryDirectory(prefix="sequencer-bpy-") as td, _sigterm_as_interrupt():
+        with tempfile.TemporaryDirectory(prefix="sequencer-bpy-") as td, interruptible():
             _run_worker(job, arrays, Path(td), label="writing the .blend")
         os.replace(tmp, path)
     finally:

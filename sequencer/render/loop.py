@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import quat as Q
+from ..interrupt import check as check_interrupt
 from ..errors import RenderError
 from ..kinematics import forward_kinematics
 from .build_character import DEFAULT_CHARACTER_PATH
@@ -242,6 +243,7 @@ def render_timeline(timeline, out, fmt: str = "mp4", size=(1280, 720), frames=No
                 done = 0
                 for k, payload in frames_of.render(todo, depth=fmt == "exr",
                                                    ids=fmt == "exr" and id_channel):
+                    check_interrupt()
                     writer.put(k, payload)
                     done += 1
                     el = time.perf_counter() - t_start
