@@ -7,7 +7,6 @@ Stages: resolve SCORE RUNS | bake SCORE RUNS | encode W H FRAMES | render TIMELI
 from __future__ import annotations
 
 import json
-import os
 import resource
 import statistics
 import sys
@@ -39,7 +38,7 @@ def stats(ts: list[float]) -> dict:
 def main(argv: list[str]) -> dict:
     stage = argv[0]
     if stage in ("resolve", "bake"):
-        from sequencer.pipeline import library_for, plan_for, score_for, timeline_for_plan
+        from sequencer.pipeline import library_for, plan_for, score_for
         from sequencer.bake import bake
         from sequencer.skeleton import load_skeleton
         score_path, runs = argv[1], int(argv[2])

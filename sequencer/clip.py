@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import quat as Q
 from .errors import AssetError
 from .kinematics import forward_kinematics, sample_frames
 

@@ -12,7 +12,6 @@ pygltflib (a well-kept glTF library) rather than by hand.
 from __future__ import annotations
 
 import os
-import struct
 import tempfile
 from pathlib import Path
 

@@ -237,7 +237,6 @@ def check_expectation(clip, skeleton, exp: Expectation, label: str | None = None
     a, b = exp.window or (0, F - 1)
     a, b = max(0, a), min(F - 1, b)
     sel = slice(a, b + 1)
-    n = b - a + 1
     recs: list[M.Violation] = []
     cache: dict[str, np.ndarray] = {}
 

@@ -10,9 +10,8 @@ Clip positions (``clip_start``, ``clip_end``) are fractional frames in the clip'
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
 
 __all__ = ["Segment", "RequestResult", "PlanWarning", "Plan", "save_plan", "load_plan"]
 

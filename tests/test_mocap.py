@@ -12,7 +12,6 @@ from sequencer import quat as Q
 from sequencer.bvh import parse_bvh, read_bvh, write_bvh
 from sequencer.clip import Clip, load_clip
 from sequencer.errors import AssetError
-from sequencer.kinematics import forward_kinematics
 from sequencer.mocap.ik import shortest_arc, two_bone_ik
 from sequencer.mocap.motion import blend_points, build_bridge, find_loop
 from sequencer.mocap.retarget import retarget

@@ -66,17 +66,10 @@ def interp(keys: list[tuple[float, np.ndarray]], n: int, period: int | None,
 def smooth_weight(n: int, start: float, end: float, ease: float, period: int | None) -> np.ndarray:
     """(n,) weight: 1 on [start, end], smoothstep ramps over ``ease`` frames outside it."""
     t = np.arange(n, dtype=np.float64)
-    def dist(a):
-        d = t - a
-        if period:
-            d = (d + period / 2) % period - period / 2
-        return d
     if period:
         length = (end - start) % period
         rel = (t - start) % period
         inside = rel <= length
-        before = np.abs(np.minimum(0, dist(start)))
-        after = np.maximum(0, dist(end))
         gap = np.where(inside, 0.0, np.minimum((start - t) % period, (t - end) % period))
     else:
         inside = (t >= start) & (t <= end)
@@ -244,7 +237,6 @@ def build_keyed(name: str, spec: dict, skel, where: str) -> Clip:
     # IK goals
     goals = {}
     pos, wrot = forward_kinematics(skel, rot, root_t)
-    back = Q.yaw_quat(-psi)  # world -> body space
     for chain, (u, m, e, tip) in CHAINS.items():
         tip_k = samp.get("ik_" + chain)
         pole = samp.get("pole_" + chain)

@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from ..errors import Diagnostic, LimitError, SequencerError
+from ..errors import Diagnostic, LimitError
 
 __all__ = ["check", "plan_for_score"]
 

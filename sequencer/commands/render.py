@@ -6,7 +6,6 @@ from pathlib import Path
 
 import click
 
-from ..errors import RenderError
 
 __all__ = ["render", "parse_size", "parse_frames", "sigterm_as_interrupt"]
 
