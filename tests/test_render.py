@@ -196,3 +196,28 @@ def test_bad_size_frames_or_output_exit_2(tl_path, args):
     with pytest.raises(SystemExit) as e:
         main(["render", str(tl_path), "--size", "160x90", *args])
     assert e.value.code == 2
+
+
+@pytest.mark.render
+def test_merged_dancer_matches_its_parts_and_ids_keep_every_part(tl):
+    # the colour and shadow passes draw the dancer as one mesh posed on the CPU; the ID
+    # pass draws the per-part nodes: both must put the same body in the same place
+    from sequencer.render.loop import TimelineFrames, joint_matrices
+    with TimelineFrames(tl, (320, 180), "follow", False, True, 0,
+                        ROOT / "assets" / "character" / "dancer.glb") as frames_of:
+        sc = frames_of.scene
+        k = 12
+        mats = joint_matrices(tl.skeleton, tl.rotations[k:k + 1], tl.root_translation[k:k + 1])
+        sc.set_pose(mats[0], frames_of.cam.poses[k])
+        merged, _ = sc.render()
+        merged = merged.copy()
+        ids = sc.render_ids()                       # poses the part nodes
+        parts = [n for _, n in sc.joint_nodes]
+        sc._colour_nodes = [sc.floor_node, *parts]
+        sc.dancer_node.mesh.is_visible = False      # and out of the shadow pass
+        per_part, _ = sc.render()
+    diff = np.abs(merged.astype(int) - per_part.astype(int)).max(axis=-1)
+    assert (diff > 24).mean() < 0.002 and diff.mean() < 0.5
+    dancer_ids = set(np.unique(ids[ids >= 2]).tolist())
+    assert len(dancer_ids) >= 10                    # many parts, not one merged code
+    assert (ids == 1).any()

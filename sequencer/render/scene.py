@@ -5,8 +5,8 @@ The only module (with ``loop`` and ``sheet``, which use it) that imports pyrende
 GPU device) unless the user set them, then imports pyrender; a missing EGL stack is a
 RenderError naming the packages to install.
 
-Per frame the renderer moves one node per carrying joint with ``set_pose`` and moves
-the camera; no mesh is uploaded after the first frame. What makes 1280x720 with shadows
+Per frame ``set_pose`` poses the dancer's merged mesh on the CPU (one vertex-buffer
+update a frame) and moves the camera. What makes 1280x720 with shadows
 reach ~10 fps on two llvmpipe cores (pyrender 0.1.45 as shipped: ~1 fps):
 
 1. A lean fragment shader (shaders/lean_mesh.frag) in place of pyrender's PBR one, with
@@ -18,6 +18,17 @@ reach ~10 fps on two llvmpipe cores (pyrender 0.1.45 as shipped: ~1 fps):
    the light matrices are computed once per frame.
 5. The read-back skips the depth buffer unless asked (EXR) and flips by view.
 6. MSAA is a parameter (pyrender hard-codes 4x; it costs ~70 ms a 720p frame here).
+7. The colour and shadow passes draw the dancer as ONE vertex-coloured mesh, its 25
+   rigid parts posed on the CPU each frame (v' = R v + t per part, normals by the
+   inverse transpose) and written into that primitive's vertex buffer with
+   glBufferSubData: 3 draws a frame instead of 51, each one costing ~0.7 ms of PyOpenGL
+   Python. The per-part nodes stay in the scene (uploaded once) but are drawn only by
+   the ID pass (``render_ids``), which poses them from the last ``set_pose``.
+8. Uniform locations are cached per program (pyrender asks GL for each on every set).
+9. The floor's faces are drawn highest first (grid lines, mat, border), so the depth
+   test shades each floor pixel once; the floor is most of llvmpipe's work.
+10. Without MSAA the frame is read straight from the render target (no resolve blit),
+    into a fresh array (PyOpenGL's default path copies the pixels once more).
 
 These are process-wide patches of pyrender internals (see ``_patch_pyrender``); they
 are pinned to pyrender 0.1.45 by pyproject.toml.
@@ -162,6 +173,48 @@ def _patch_pyrender(pr, msaa_samples: int, shadow_size: int) -> None:
                                            defines)
         _PATCHED["cache"] = LeanPrograms
 
+    if "set_uniform" not in _PATCHED:
+        from pyrender.shader_program import ShaderProgram
+        _PATCHED["set_uniform"] = ShaderProgram.set_uniform
+        ShaderProgram.set_uniform = _set_uniform_cached
+
+
+def _set_uniform_cached(self, name, value, unsigned=False):
+    """pyrender's ShaderProgram.set_uniform (0.1.45) with the uniform location looked up
+    once per program and name: pyrender asks GL (through PyOpenGL) on every call, and a
+    linked program's locations never change. Bad names and values are ignored, as
+    pyrender does."""
+    from OpenGL import GL
+    locs = self.__dict__.get("_seq_locs")
+    if locs is None or locs[0] != self._program_id:
+        locs = self.__dict__["_seq_locs"] = (self._program_id, {})
+    loc = locs[1].get(name)
+    if loc is None:
+        loc = locs[1][name] = GL.glGetUniformLocation(self._program_id, name)
+    if loc == -1:
+        return
+    try:
+        if isinstance(value, np.ndarray):
+            if value.ndim == 1:
+                if np.issubdtype(value.dtype, np.unsignedinteger) or unsigned:
+                    dtype, value = "u", value.astype(np.uint32)
+                elif np.issubdtype(value.dtype, np.integer):
+                    dtype, value = "i", value.astype(np.int32)
+                else:
+                    dtype, value = "f", value.astype(np.float32)
+                self._FUNC_MAP[(value.shape[0], dtype)](loc, 1, value)
+            else:
+                self._FUNC_MAP[(value.shape[0], value.shape[1])](loc, 1, GL.GL_TRUE, value)
+        elif isinstance(value, float):
+            GL.glUniform1f(loc, value)
+        elif isinstance(value, int):          # bool is an int
+            if unsigned:
+                GL.glUniform1ui(loc, int(value))
+            else:
+                GL.glUniform1i(loc, int(value))
+    except Exception:  # noqa: BLE001 (pyrender ignores failed sets the same way)
+        pass
+
 
 LEAN_FRAG = Path(__file__).resolve().parent / "shaders" / "lean_mesh.frag"
 
@@ -201,6 +254,7 @@ class DancerScene:
         _patch_pyrender(pr, msaa, shadow_size)
         self.width, self.height = int(size[0]), int(size[1])
         self.shadows = shadows
+        self._msaa = int(msaa)
         try:
             tm = trimesh.load(str(character), force="scene", process=False)
         except Exception as e:  # noqa: BLE001 (any loader failure is an asset problem)
@@ -211,19 +265,29 @@ class DancerScene:
         names = list(joint_names)
         skin = pr.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0],
                                             metallicFactor=0.0, roughnessFactor=0.55)
-        self.joint_nodes: list[tuple[int, object]] = []   # (joint index, node)
+        self.joint_nodes: list[tuple[int, object]] = []   # (joint index, node): ID pass only
+        parts = []                                        # (joint index, primitive)
         for jname, geom in tm.geometry.items():
             if jname not in names:
                 raise AssetError(f"{character}: mesh {jname!r} names no joint of the skeleton; "
                                  "rebuild with `python -m sequencer.render.build_character`")
-            mesh = pr.Mesh(primitives=[_primitive(pr, geom, skin, smooth=True)], name=jname)
-            node = self.scene.add(mesh, name=jname)
+            prim = _primitive(pr, geom, skin, smooth=True)
+            node = self.scene.add(pr.Mesh(primitives=[prim], name=jname), name=jname)
             self.joint_nodes.append((names.index(jname), node))
+            parts.append((names.index(jname), prim))
         self.joint_nodes.sort(key=lambda t: t[0])
+        parts.sort(key=lambda t: t[0])
+        self._build_dancer(pr, parts, skin)
 
         cx, cz, half = stage
         self.stage_centre = np.array([cx, 1.0, cz])
         floor = _trimesh_floor(cx, cz, half, spec)
+        # highest faces first (grid lines, then the mat, then its border): with the depth
+        # test each pixel of the mat is then shaded once, not once per layer (the floor is
+        # most of llvmpipe's work; the faces that overlap are never at equal depth)
+        order = np.argsort(-floor.triangles_center[:, 1], kind="stable")
+        floor = trimesh.Trimesh(vertices=floor.vertices, faces=floor.faces[order],
+                                vertex_colors=floor.visual.vertex_colors, process=False)
         mat = pr.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0],
                                            metallicFactor=0.0, roughnessFactor=0.8)
         self.floor_node = self.scene.add(pr.Mesh(primitives=[_primitive(pr, floor, mat, False)],
@@ -302,6 +366,70 @@ class DancerScene:
         self.seg_map = {node: _id_colour(int(j) + 2) for j, node in self.joint_nodes}
         self.seg_map[self.floor_node] = _id_colour(1)
         self._pr = pr
+        self._id_pass = False
+        self._joint_mats = None
+        self._parts_posed = True         # the part nodes' poses match _joint_mats
+        self._colour_nodes = [self.floor_node, self.dancer_node]
+        self._id_nodes = [self.floor_node] + [n for _, n in self.joint_nodes]
+        # which nodes a pass draws: the merged dancer for colour and shadow, the parts for
+        # IDs (each node sits at the origin or is a rigid part: the order only decides
+        # exact depth ties, and a fixed one keeps frames deterministic)
+        inner._sorted_mesh_nodes = (
+            lambda scene: self._id_nodes if self._id_pass else self._colour_nodes)
+
+    def _build_dancer(self, pr, parts, material) -> None:
+        """The merged dancer: every part's vertices, normals and colours in one primitive,
+        with a per-part vertex range, posed by ``set_pose``."""
+        pos, nrm, col, idx, ranges = [], [], [], [], []
+        n = 0
+        for j, prim in parts:
+            if prim.normals is None or prim.color_0 is None or prim.indices is None:
+                raise AssetError(f"character part {j}: needs normals, colours and faces")
+            pos.append(prim.positions)
+            nrm.append(prim.normals)
+            col.append(prim.color_0)
+            idx.append(np.asarray(prim.indices, np.uint32) + n)
+            ranges.append((int(j), n, n + len(prim.positions)))
+            n += len(prim.positions)
+        self._rest_pos = np.concatenate(pos).astype(np.float64)
+        self._rest_nrm = np.concatenate(nrm).astype(np.float64)
+        self._part_ranges = ranges
+        colours = np.concatenate(col).astype(np.float32)
+        self.dancer_prim = pr.Primitive(positions=self._rest_pos.astype(np.float32),
+                                        normals=self._rest_nrm.astype(np.float32),
+                                        color_0=colours, indices=np.concatenate(idx),
+                                        material=material)
+        # pyrender's interleaved vertex buffer for this primitive: position, normal, colour
+        self._vbuf = np.ascontiguousarray(
+            np.hstack((self._rest_pos, self._rest_nrm, colours)).astype(np.float32))
+        self._vbuf_dirty = False
+        self.dancer_node = self.scene.add(pr.Mesh(primitives=[self.dancer_prim],
+                                                  name="dancer"), name="dancer")
+
+    def _pose_dancer(self, joint_mats: np.ndarray) -> None:
+        vb = self._vbuf
+        for j, a, b in self._part_ranges:
+            m = np.asarray(joint_mats[j], dtype=np.float64)
+            r = m[:3, :3]
+            vb[a:b, 0:3] = self._rest_pos[a:b] @ r.T + m[:3, 3]
+            vb[a:b, 3:6] = self._rest_nrm[a:b] @ np.linalg.inv(r)   # (R^-T n) as rows
+        self._vbuf_dirty = True
+
+    def _upload_dancer(self) -> None:
+        if not self._vbuf_dirty:
+            return
+        prim = self.dancer_prim
+        if prim._vaid is None:
+            # not yet in the context: pyrender uploads these on its first render
+            prim.positions = self._vbuf[:, 0:3]
+            prim.normals = self._vbuf[:, 3:6]
+        else:
+            from OpenGL import GL
+            self.renderer._platform.make_current()
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, prim._buffers[0])
+            GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, self._vbuf.nbytes, self._vbuf)
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+        self._vbuf_dirty = False
 
     # -- pyrender hooks ---------------------------------------------------------------
 
@@ -334,18 +462,27 @@ class DancerScene:
         from OpenGL import GL
         inner = self.renderer._renderer
         w, h = inner._main_fb_dims
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, inner._main_fb_ms)
-        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, inner._main_fb)
-        GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
-        if self._want_depth:
-            GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_DEPTH_BUFFER_BIT, GL.GL_NEAREST)
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, inner._main_fb)
-        buf = GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
-        color = np.frombuffer(buf, dtype=np.uint8).reshape(h, w, 4)[::-1]
+        if self._msaa > 0:
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, inner._main_fb_ms)
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, inner._main_fb)
+            GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+            if self._want_depth:
+                GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w, h, GL.GL_DEPTH_BUFFER_BIT,
+                                     GL.GL_NEAREST)
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, inner._main_fb)
+        else:
+            # single-sampled: the render target can be read as it is, no resolve blit
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, inner._main_fb_ms)
+        # straight into a fresh array (PyOpenGL's own path copies the pixels to bytes);
+        # fresh because the caller may still hold the previous frame
+        color = np.empty((h, w, 4), dtype=np.uint8)
+        GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, color)
+        color = color[::-1]
         depth = None
         if self._want_depth:
-            dbuf = GL.glReadPixels(0, 0, w, h, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT)
-            d = np.frombuffer(dbuf, dtype=np.float32).reshape(h, w)[::-1]
+            d = np.empty((h, w), dtype=np.float32)
+            GL.glReadPixels(0, 0, w, h, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, d)
+            d = d[::-1]
             n, f = self.camera.znear, self.camera.zfar
             ndc = 2.0 * d - 1.0
             z = (2.0 * n * f) / (f + n - ndc * (f - n))
@@ -369,8 +506,9 @@ class DancerScene:
 
     def set_pose(self, joint_mats: np.ndarray, camera_pose: np.ndarray) -> None:
         """joint_mats : (J, 4, 4) world matrices of every skeleton joint; camera_pose (4, 4)."""
-        for j, node in self.joint_nodes:
-            self.scene.set_pose(node, joint_mats[j])
+        self._joint_mats = np.array(joint_mats, dtype=np.float64)
+        self._parts_posed = False
+        self._pose_dancer(self._joint_mats)
         self.scene.set_pose(self.camera_node, camera_pose)
         self._shadow_centre = joint_mats[:, :3, 3].mean(axis=0)
         self._light_cache = {}
@@ -380,6 +518,7 @@ class DancerScene:
         """-> premultiplied sRGB (H, W, 4) uint8 with a transparent background, and when
         depth is asked for, (H, W) float32 metres along the view axis (0 where empty)."""
         self._want_depth = depth
+        self._upload_dancer()
         return self.renderer.render(self.scene, flags=self.flags)
 
     def render_ids(self) -> np.ndarray:
@@ -387,8 +526,17 @@ class DancerScene:
         Multisampled edges mix two codes; those pixels are given 0."""
         pr = self._pr
         self._want_depth = False
-        seg, _ = self.renderer.render(self.scene, flags=pr.RenderFlags.SEG,
-                                      seg_node_map=self.seg_map)
+        if not self._parts_posed:
+            for j, node in self.joint_nodes:
+                self.scene.set_pose(node, self._joint_mats[j])
+            self._parts_posed = True
+        self._upload_dancer()
+        self._id_pass = True
+        try:
+            seg, _ = self.renderer.render(self.scene, flags=pr.RenderFlags.SEG,
+                                          seg_node_map=self.seg_map)
+        finally:
+            self._id_pass = False
         seg = seg.astype(np.uint32)
         ids = seg[..., 0]
         ok = (seg[..., 1] == (ids * 73 + 41) % 256) & (seg[..., 2] == (ids * 151 + 7) % 256)
