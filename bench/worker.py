@@ -85,7 +85,7 @@ def main(argv: list[str]) -> dict:
         cam = camera_path("follow", pos, tl.fps, w / h)
         stage = stage_bounds(pos[:, :, [0, 2]].reshape(-1, 2), STAGE)
         scene = DancerScene(tl.skeleton.names, stage, (w, h), cam.yfov, cam.znear, cam.zfar,
-                            DEFAULT_CHARACTER_PATH, shadows=shadows)
+                            DEFAULT_CHARACTER_PATH, shadows=shadows, msaa=0)  # as `sequence render`
         ks = np.linspace(0, tl.num_frames - 1, n).astype(int)
         mats = joint_matrices(tl.skeleton, tl.rotations[ks], tl.root_translation[ks])
         for i in range(3):  # warm up: shader compile, first uploads
