@@ -31,11 +31,11 @@ from .plan import Plan, PlanWarning, RequestResult, Segment
 
 __all__ = ["Req", "Edge", "Graph", "Leg", "Route", "Playback", "Machine", "StepResult",
            "requests_from_score", "find_route", "step", "resolve", "resolve_requests",
-           "DEFAULT_HOLD_S", "FROM_ANY_CROSSFADE_FRAMES", "RETIME_TOLERANCE",
+           "DEFAULT_HOLD_S", "FROM_ANY_CROSSFADE_S", "RETIME_TOLERANCE",
            "FINAL_LOOP_CYCLES", "SETTLE_CYCLES", "MIN_DWELL_CYCLES"]
 
 DEFAULT_HOLD_S = 1.0            # a freeze with no ``hold`` holds this long
-FROM_ANY_CROSSFADE_FRAMES = 6   # entering a from_any state (bail) blends over this many frames
+FROM_ANY_CROSSFADE_S = 0.25    # entering a from_any state (bail) blends over this long
 RETIME_TOLERANCE = 0.25         # arrive mode may stretch/squeeze the segment it leaves by this
 FINAL_LOOP_CYCLES = 2           # a last bare loop request plays this many cycles (no ``end``)
 MIN_DWELL_CYCLES = 1            # a loop request without x/for plays at least this many cycles
@@ -803,9 +803,12 @@ def _overspeed(m: Machine, pb: Playback, pos: int, A: int, entry: float) -> Step
         segs.append(_seg(X, A, A + n, st.clip, "move", "request", None, hi, q.index,
                          f"{X} attempted at its highest speed ({why})", entry, c1))
     f = A + n
-    bail_pb = Playback(ov.bail_state, f, 0.0, g.default_rate(ov.bail_state), q.index, "limit", ov.name,
-                       f"{why}: loses balance", crossfade=FROM_ANY_CROSSFADE_FRAMES)
-    route = find_route(g, ov.bail_state, 0.0, ov.resume_state, bail_pb.rate, g.default_rate(ov.resume_state))
+    bail = g.states[ov.bail_state]
+    # from floor work the fall starts already on its way down (data: floor_entry_frame)
+    b0 = float(bail.floor_entry_frame) if st.posture == "floor" and bail.floor_entry_frame is not None else 0.0
+    bail_pb = Playback(ov.bail_state, f, b0, g.default_rate(ov.bail_state), q.index, "limit", ov.name,
+                       f"{why}: loses balance", crossfade=max(1, _round(FROM_ANY_CROSSFADE_S * g.fps)))
+    route = find_route(g, ov.bail_state, b0, ov.resume_state, bail_pb.rate, g.default_rate(ov.resume_state))
     if route is None:
         raise UnreachableMoveError("overspeed: no way from bail to the resume state", [
             _diag(m, q, f"overspeed: cannot reach {ov.resume_state!r} from {ov.bail_state!r}")])

@@ -45,6 +45,10 @@ class State:
                    request's ``hold`` time
     from_any     : the state can be entered from any state without a bridge (bail: a
                    fall starts from whatever pose the dancer is in)
+    posture      : "standing" or "floor" (floor work, power moves, headspins, freezes)
+    floor_entry_frame : from_any states: the frame to enter at from a floor posture (a
+                   bail from a windmill starts where the fall is already down, instead of
+                   standing the dancer up first)
     exit_frames  : frames (within one cycle for loops) at which any bridge may start,
                    unless the bridge lists its own
     speed_default, speed_max : play-rate multipliers at skill 1.0
@@ -64,6 +68,8 @@ class State:
     fps: float = 30.0
     hold_frame: int | None = None
     from_any: bool = False
+    posture: str = "standing"
+    floor_entry_frame: int | None = None
 
     @property
     def duration_s(self) -> float:
@@ -305,7 +311,9 @@ def load_library(path: str | Path = DEFAULT_LIBRARY_PATH, clip_dir: str | Path |
                              description=str(sd.get("description", "")),
                              fps=_num(sd, "fps", fps, path, f"state {name!r}"),
                              hold_frame=_hold(sd, frames, path, name),
-                             from_any=bool(sd.get("from_any", False)))
+                             from_any=bool(sd.get("from_any", False)),
+                             posture=_posture(sd, path, name),
+                             floor_entry_frame=_frame_or_none(sd, "floor_entry_frame", frames, path, name))
     entry = lib.get("entry")
     if entry not in states:
         raise _err(path, f"[library] entry {entry!r} is not a state" + did_you_mean(str(entry), states))
@@ -385,6 +393,22 @@ def load_library(path: str | Path = DEFAULT_LIBRARY_PATH, clip_dir: str | Path |
     return MoveLibrary(fps=fps, entry=entry, states=states, groups=groups, bridges=tuple(bridges),
                        fatigue=tuple(fatigue), overspeed=overspeed, skill=skill, path=path, clip_dir=cdir,
                        user_clip_dirs=user_dirs)
+
+
+def _posture(sd, path, name) -> str:
+    v = sd.get("posture", "standing")
+    if v not in ("standing", "floor"):
+        raise _err(path, f"state {name!r}: posture must be \"standing\" or \"floor\", not {v!r}")
+    return v
+
+
+def _frame_or_none(sd, key, frames, path, name):
+    v = sd.get(key)
+    if v is None:
+        return None
+    if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v < frames:
+        raise _err(path, f"state {name!r}: {key} must be a frame in 0..{frames - 1}")
+    return v
 
 
 def _hold(sd, frames, path, name):

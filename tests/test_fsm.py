@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from sequencer.errors import LimitError, UnknownMoveError, UnreachableMoveError
-from sequencer.fsm import (FROM_ANY_CROSSFADE_FRAMES, Graph, Machine, Playback, Req, find_route,
+from sequencer.fsm import (FROM_ANY_CROSSFADE_S, Graph, Machine, Playback, Req, find_route,
                            resolve, resolve_requests, step)
 from sequencer.library import (Bridge, FatigueLimit, Group, MoveLibrary, OverspeedLimit, State,
                                load_library)
@@ -313,7 +313,7 @@ def test_overspeed_bails_then_recovers(lib):
     attempt = next(x for x in plan.segments if x.state == "a")
     assert attempt.play_rate == 1.5 and attempt.cause == "request"
     bail = next(x for x in plan.segments if x.state == "bail")
-    assert bail.crossfade_frames == FROM_ANY_CROSSFADE_FRAMES
+    assert bail.crossfade_frames == int(FROM_ANY_CROSSFADE_S * FPS + 0.5)  # rounded half up
     for x in plan.segments:
         if x.state in ("bail", "recover"):
             assert x.cause == "limit" and x.limit == "overspeed" and "above" in x.reason
@@ -483,3 +483,16 @@ def test_one_shot_variant_requested_again_leaves_its_group_and_comes_back():
     plan = plan_of(lib, R(0, 0, "frz"), R(1, 30, "frz"))
     assert [r.start_frame is not None for r in plan.requests] == [True, True]
     assert "frz->rock" in states_of(plan)
+
+
+def test_overspeed_from_floor_work_enters_the_fall_already_down():
+    """A bail from a floor move starts at the bail's floor_entry_frame, not standing."""
+    st = dict(make_library().states)
+    st["a"] = replace(st["a"], posture="floor")
+    st["bail"] = replace(st["bail"], floor_entry_frame=2)
+    lib = replace(make_library(), states=st)
+    plan = plan_of(lib, R(0, 0, "rock"), R(1, 20, "a", speed=3.0), R(2, 80, "hs.tick"))
+    bail = next(x for x in plan.segments if x.state == "bail")
+    assert bail.clip_start == 2.0
+    standing = plan_of(make_library(), R(0, 0, "rock"), R(1, 20, "rock", speed=3.0))
+    assert next(x for x in standing.segments if x.state == "bail").clip_start == 0.0
