@@ -150,8 +150,9 @@ class Mp4Writer:
         _unlink(self.tmp)
 
 
-class PngSequenceWriter:
-    """One PNG per frame: ``pattern`` with '####' (see sequence_path)."""
+class _SequenceWriter:
+    """One file per frame from a '####' pattern, each written under a temporary name and
+    moved into place when complete (an interrupted frame leaves nothing behind)."""
 
     def __init__(self, pattern: str | Path):
         self.pattern = str(pattern)
@@ -159,11 +160,11 @@ class PngSequenceWriter:
         self.written: list[Path] = []
         self._tmp: Path | None = None
 
-    def write(self, frame: int, rgb: np.ndarray, **_) -> None:
-        from PIL import Image
+    def _commit(self, frame: int, save) -> None:
+        """save(tmp_path) writes the frame's file; then it takes its final name."""
         final = sequence_path(self.pattern, frame)
         self._tmp = temp_path(final)
-        Image.fromarray(rgb).save(self._tmp, format="PNG", compress_level=4)
+        save(self._tmp)
         os.replace(self._tmp, final)
         self._tmp = None
         self.written.append(final)
@@ -175,7 +176,15 @@ class PngSequenceWriter:
         _unlink(self._tmp)
 
 
-class ExrSequenceWriter:
+class PngSequenceWriter(_SequenceWriter):
+    """One PNG per frame: ``pattern`` with '####' (see sequence_path)."""
+
+    def write(self, frame: int, rgb: np.ndarray, **_) -> None:
+        from PIL import Image
+        self._commit(frame, lambda tmp: Image.fromarray(rgb).save(tmp, format="PNG", compress_level=4))
+
+
+class ExrSequenceWriter(_SequenceWriter):
     """One OpenEXR per frame: premultiplied linear RGBA half, Z float32 (metres along the
     view axis, ``Z_EMPTY`` where nothing was drawn), optional ID uint32 (see id_names)."""
 
@@ -183,16 +192,12 @@ class ExrSequenceWriter:
 
     def __init__(self, pattern: str | Path, id_names: dict[int, str] | None = None):
         import OpenEXR  # noqa: F401 (fail early when the bindings are missing)
-        self.pattern = str(pattern)
-        sequence_path(self.pattern, 0)
+        super().__init__(pattern)
         self.id_names = id_names
-        self.written: list[Path] = []
-        self._tmp: Path | None = None
 
     def write(self, frame: int, rgb: np.ndarray = None, *, rgba: np.ndarray, depth: np.ndarray,
               ids: np.ndarray | None = None, **_) -> None:
         import OpenEXR
-        final = sequence_path(self.pattern, frame)
         lin = srgb8_to_linear(rgba).astype(np.float16)
         z = np.where(depth > 0, depth, self.Z_EMPTY).astype(np.float32)
         channels = {"RGBA": lin, "Z": z}
@@ -201,18 +206,11 @@ class ExrSequenceWriter:
         header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
         if ids is not None and self.id_names:
             header["sequencerIdNames"] = ",".join(f"{k}={v}" for k, v in sorted(self.id_names.items()))
-        self._tmp = temp_path(final)
-        with OpenEXR.File(header, channels) as f:
-            f.write(str(self._tmp))
-        os.replace(self._tmp, final)
-        self._tmp = None
-        self.written.append(final)
 
-    def close(self) -> list[Path]:
-        return self.written
-
-    def abort(self) -> None:
-        _unlink(self._tmp)
+        def save(tmp):
+            with OpenEXR.File(header, channels) as f:
+                f.write(str(tmp))
+        self._commit(frame, save)
 
 
 _STOP = object()
