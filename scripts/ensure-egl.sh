@@ -5,8 +5,10 @@ set -euo pipefail
 PKGS="libegl1 libegl-mesa0 libgl1-mesa-dri"
 have() {
   local libs
-  libs=$(ldconfig -p 2>/dev/null || true)
-  [[ "$libs" == *"libEGL.so.1"* ]] && [[ "$libs" == *"libEGL_mesa.so.0"* ]] &&
+  libs=$( (ldconfig -p 2>/dev/null || /sbin/ldconfig -p 2>/dev/null) || true)
+  # the loader cache, or the files themselves where ldconfig is not on PATH
+  { [[ "$libs" == *"libEGL.so.1"* ]] || compgen -G "/usr/lib/*/libEGL.so.1" >/dev/null; } &&
+  { [[ "$libs" == *"libEGL_mesa.so.0"* ]] || compgen -G "/usr/lib/*/libEGL_mesa.so.0" >/dev/null; } &&
   compgen -G "/usr/lib/*/dri/swrast_dri.so" >/dev/null || compgen -G "/usr/lib/dri/swrast_dri.so" >/dev/null ||
     compgen -G "/usr/lib/*/dri/libdril_dri.so" >/dev/null
 }
