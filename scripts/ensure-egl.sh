@@ -9,8 +9,8 @@ have() {
   # the loader cache, or the files themselves where ldconfig is not on PATH
   { [[ "$libs" == *"libEGL.so.1"* ]] || compgen -G "/usr/lib/*/libEGL.so.1" >/dev/null; } &&
   { [[ "$libs" == *"libEGL_mesa.so.0"* ]] || compgen -G "/usr/lib/*/libEGL_mesa.so.0" >/dev/null; } &&
-  compgen -G "/usr/lib/*/dri/swrast_dri.so" >/dev/null || compgen -G "/usr/lib/dri/swrast_dri.so" >/dev/null ||
-    compgen -G "/usr/lib/*/dri/libdril_dri.so" >/dev/null
+  { compgen -G "/usr/lib/*/dri/swrast_dri.so" >/dev/null || compgen -G "/usr/lib/dri/swrast_dri.so" >/dev/null ||
+    compgen -G "/usr/lib/*/dri/libdril_dri.so" >/dev/null; }
 }
 if have; then exit 0; fi
 if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
