@@ -365,17 +365,20 @@ def _run_length(mask: np.ndarray) -> int:
     return int(np.argmin(mask)) if not mask.all() else len(mask)
 
 
-def _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd) -> dict:
+def _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd, release=None) -> dict:
     """IK goals that keep a hand or foot on the source's own track (played on) while the
     source keeps it planted past the exit, and on the target's (pre-rolled) while the
     target already has it planted before the entry; eased out / in over 4 frames.
     Where both hold the same limb, the goal moves from the source's spot to the target's
     on the blend weight."""
     goals = {}
+    release = release or {}
     tt = np.arange(n)
     for chain, (u, m, e, tip) in CHAINS.items():
         Ls = _run_length(_contact_track(S, tip, fs))
         Ld = _run_length(_contact_track(D, tip, fd)[::-1])
+        if tip in release:                   # the bridge lifts it off earlier
+            Ls = min(Ls, int(release[tip]))
         Ls = Ls if Ls >= 2 else 0            # a foot just leaving the floor is not held
         Ld = Ld if Ld >= 2 else 0
         if Ls == 0 and Ld == 0:
@@ -473,7 +476,7 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
     for kd in spec.get("key", []):
         f = float(kd["frame"])
         for ch, v in kd.items():
-            if ch in ("frame", "blend"):
+            if ch in ("frame", "blend", "absolute") or (kd.get("absolute") and ch != "root"):
                 continue
             if ch not in ("root", "root_rot") and ch not in skel.names:
                 raise AssetError(f"{where}: key at frame {f}: unknown channel {ch!r}")
@@ -494,6 +497,7 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
         else:
             j = skel.index(ch)
             rot[:, j] = Q.multiply(rot[:, j], _e2q(v, JOINT_ORDER))
+    rot = _absolute_keys(spec, skel, rot, hq, env, frames, where)
     rot = Q.normalize(rot)
     if "anchor" in spec:
         aj = skel.index(spec["anchor"])
@@ -504,7 +508,8 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
     ref = (1 - w) * _lowest(skel, ps) + w * _lowest(skel, pd)
     air = airborne_mask(spec, n, where)
     root_t = ground(skel, rot, root_t, ref, air)
-    goals = _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd)
+    goals = _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd,
+                         spec.get("release", {}))
     # explicit locks: hold an effector where it is at a reference frame
     pos, wrot = forward_kinematics(skel, rot, root_t)
     for lk in spec.get("lock", []):
@@ -533,6 +538,57 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
     return Clip(name=name, rotations=Q.normalize(rot).astype(np.float32),
                 root_translation=root_t.astype(np.float32), fps=fps, loop=False,
                 contacts=contacts, exit_frames=(frames,), entry_frame=0)
+
+
+def _absolute_keys(spec, skel, rot, hq, env, frames, where) -> np.ndarray:
+    """``absolute = true`` keys: their ``root_rot`` is the hips' orientation there
+    ([yaw, pitch, roll] in the source's heading at its exit) and their joint channels the
+    joints' local orientations (Euler XYZ), not offsets. Each becomes a rotation offset from
+    the blended pose at that frame (the root's on the left, in the world; a joint's on the
+    right, local); the offsets are interpolated as rotation vectors (PCHIP, zero and flat
+    at both ends, eased in over the first and last 3 frames like the additive keys), so a
+    bridge can take an authored path (a sit, a shoulder roll) and still meet both clips
+    with their own velocity. Their ``root`` stays an additive offset."""
+    abs_keys = sorted((kd for kd in spec.get("key", []) if kd.get("absolute")),
+                      key=lambda kd: float(kd["frame"]))
+    if not abs_keys:
+        return rot
+    rot = rot.copy()
+    n = rot.shape[0]
+    tt = np.arange(n, dtype=np.float64)
+    chans: dict[str, list] = {}
+    for kd in abs_keys:
+        f = float(kd["frame"])
+        if not 0 < f < frames or f != int(f):
+            raise AssetError(f"{where}: absolute key at frame {f} must be a whole frame inside the bridge")
+        for ch, v in kd.items():
+            if ch in ("frame", "absolute", "blend", "root"):
+                continue
+            if ch != "root_rot" and ch not in skel.names:
+                raise AssetError(f"{where}: key at frame {f}: unknown channel {ch!r}")
+            chans.setdefault(ch, []).append((int(f), _vec(v, 3, f"{where}: key {ch} at frame {f}")))
+    for ch, kv in chans.items():
+        j = 0 if ch == "root_rot" else skel.index(ch)
+        offs, prev = [], Q.identity()
+        for f, e in kv:
+            if ch == "root_rot":
+                d = Q.multiply(Q.multiply(hq, _e2q(e, ROOT_ORDER)), Q.inverse(rot[f, 0]))
+            else:
+                d = Q.multiply(Q.inverse(rot[f, j]), _e2q(e, JOINT_ORDER))
+            d = Q.normalize(d)
+            if np.dot(d, prev) < 0:            # keep consecutive offsets on one hemisphere
+                d = -d
+            prev = d
+            sv = float(np.linalg.norm(d[1:]))
+            offs.append(d[1:] / max(sv, 1e-12) * 2.0 * np.arctan2(sv, d[0]))
+        z = np.zeros(3)
+        xs = np.array([-1.0, 0.0] + [float(f) for f, _ in kv] + [float(frames), float(frames + 1)])
+        ys = np.array([z, z] + offs + [z, z])
+        rv = PchipInterpolator(xs, ys, axis=0)(tt) * env[:, None]
+        ang = np.linalg.norm(rv, axis=-1)
+        dq = Q.from_axis_angle(rv / np.where(ang > 1e-12, ang, 1.0)[:, None], ang)
+        rot[:, j] = Q.multiply(dq, rot[:, j]) if j == 0 else Q.multiply(rot[:, j], dq)
+    return rot
 
 
 def airborne_mask(spec: dict, n: int, where: str) -> np.ndarray:
