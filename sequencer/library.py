@@ -20,7 +20,6 @@ Manifest rules (each gives an AssetError naming the file and what is wrong):
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -28,6 +27,7 @@ from typing import Mapping
 
 from .errors import AssetError, did_you_mean
 from .skeleton import ASSETS_DIR
+from .tomlfile import read_toml
 
 __all__ = ["State", "Group", "Bridge", "FatigueLimit", "OverspeedLimit", "SkillScaling",
            "MoveLibrary", "load_library", "DEFAULT_LIBRARY_PATH"]
@@ -421,9 +421,4 @@ def _hold(sd, frames, path, name):
 
 
 def _read_toml(path: Path) -> dict:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise _err(path, "library manifest not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise _err(path, str(e)) from None
+    return read_toml(path, "library manifest")

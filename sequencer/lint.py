@@ -46,7 +46,6 @@ Checks
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -55,6 +54,7 @@ import numpy as np
 
 from . import measures as M
 from .errors import AssetError
+from .tomlfile import read_toml
 from .kinematics import forward_kinematics
 from .skeleton import ASSETS_DIR
 
@@ -117,12 +117,7 @@ class Band:
 def load_bands(path: str | Path = DEFAULT_BANDS_PATH) -> dict[str, Band]:
     """Read the yaw bands (see the comment at the top of assets/lint_bands.toml)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise AssetError(f"{path}: yaw band file not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise AssetError(f"{path}: {e}") from None
+    data = read_toml(path, "yaw band file")
     out: dict[str, Band] = {}
 
     def pair(name, key, v):
@@ -183,12 +178,7 @@ class Expectation:
 def load_expectations(path: str | Path = DEFAULT_BANDS_PATH) -> dict[str, Expectation]:
     """state -> Expectation, from the ``[expect]`` tables (see assets/lint_bands.toml)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8")).get("expect", {})
-    except FileNotFoundError:
-        raise AssetError(f"{path}: band file not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise AssetError(f"{path}: {e}") from None
+    data = read_toml(path, "band file").get("expect", {})
     out = {}
 
     def frac(state, key, v):
@@ -394,10 +384,7 @@ def load_airborne(keys_dir: str | Path | None) -> dict[str, np.ndarray]:
     if keys_dir is None or not Path(keys_dir).is_dir():
         return out
     for p in sorted(Path(keys_dir).glob("*.toml")):
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-            raise AssetError(f"{p}: {e}") from None
+        data = read_toml(p, "key file")
         air = data.get("airborne")
         if air is None:
             continue

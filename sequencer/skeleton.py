@@ -1,7 +1,6 @@
 """The generic skeleton as a structure of arrays, loaded from assets/skeleton.toml."""
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -9,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import AssetError
+from .tomlfile import read_toml
 
 __all__ = ["Skeleton", "load_skeleton", "ASSETS_DIR", "DEFAULT_SKELETON_PATH"]
 
@@ -89,12 +89,7 @@ def load_skeleton(path: str | Path = DEFAULT_SKELETON_PATH) -> Skeleton:
 @lru_cache(maxsize=8)
 def _load_cached(path: str) -> Skeleton:
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise AssetError(f"{p}: skeleton file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise AssetError(f"{p}: {e}") from None
+    data = read_toml(p, "skeleton file")
     joints = data.get("joint", [])
     if not joints:
         raise AssetError(f"{p}: no [[joint]] entries")

@@ -10,12 +10,12 @@ from __future__ import annotations
 import argparse
 import io
 import sys
-import tomllib
 import zipfile
 from pathlib import Path
 
 from ..clip import Clip, save_clip
 from ..errors import AssetError, SequencerError
+from ..tomlfile import read_toml
 from ..library import load_library, DEFAULT_LIBRARY_PATH
 from ..skeleton import ASSETS_DIR, load_skeleton
 from .core import build_bridge, build_keyed
@@ -27,12 +27,7 @@ BUILT_DIR = ASSETS_DIR / "clips" / "built"
 
 
 def _read(path: Path) -> dict:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise AssetError(f"{path}: key file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise AssetError(f"{path}: {e}") from None
+    return read_toml(path, "key file")
 
 
 def expected_lengths(library) -> dict[str, tuple[str, int, float, list]]:

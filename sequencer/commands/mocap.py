@@ -8,12 +8,12 @@ library first, then in the built-in library.
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
 import click
 
 from ..errors import AssetError, did_you_mean
+from ..tomlfile import read_toml
 
 __all__ = ["import_take", "loop", "blendpoints", "bridge", "add_state", "add_bridge",
            "resolve_clip"]
@@ -33,10 +33,7 @@ def _read(lib: Path) -> dict:
     p = _manifest(lib)
     if not p.exists():
         return {}
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as e:
-        raise AssetError(f"{p}: {e}") from None
+    return read_toml(p, "user library manifest")
 
 
 def _val(v) -> str:

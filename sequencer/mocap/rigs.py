@@ -17,10 +17,10 @@ Rules for a user map (AssetError naming the file otherwise): 1. a ``[map]`` tabl
 from __future__ import annotations
 
 import re
-import tomllib
 from pathlib import Path
 
 from ..errors import AssetError, did_you_mean
+from ..tomlfile import read_toml
 
 __all__ = ["RIG_MAPS", "ESSENTIAL", "choose_map", "guess_map", "load_user_map"]
 
@@ -241,12 +241,7 @@ def choose_map(names: tuple[str, ...], parents) -> tuple[str, dict[str, str]]:
 def load_user_map(path: str | Path, generic_names, source_names) -> dict[str, str]:
     """Read a user map TOML (see the module docstring): {generic joint: source joint or ''}."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise AssetError(f"{path}: joint map not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise AssetError(f"{path}: {e}") from None
+    data = read_toml(path, "joint map")
     m = data.get("map")
     if not isinstance(m, dict):
         raise AssetError(f"{path}: needs a [map] table of generic joint = \"source joint\"")

@@ -14,7 +14,6 @@ that stream frames somewhere else (``sequencer.reel`` puts several into one MP4)
 """
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
