@@ -217,7 +217,6 @@ def build_scene(bpy, job: dict, data) -> dict:
     names = job["joint_names"]
     parents = np.asarray(data["parents"], dtype=np.int64)
     rest = np.asarray(data["rest_positions"], dtype=np.float64)
-    J = len(names)
 
     # --- armature: bone heads at the rest joint positions (Blender axes)
     arm_data = bpy.data.armatures.new("dancer")
