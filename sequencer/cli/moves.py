@@ -52,7 +52,31 @@ def library_tables(library) -> list:
     sk = library.skill
     lt.add_row("skill", "scaling", f"speed x s^{sk.speed_exp:g}, fatigue x s^{sk.fatigue_exp:g}, "
                                    f"s in [{sk.min_skill:g}, {sk.max_skill:g}]")
-    return [st, gt, bt, lt]
+    rt = Table(title="longest route")
+    for c in ("from", "to", "seconds", "frames", "via"):
+        rt.add_column(c, justify="right" if c in ("seconds", "frames") else "left")
+    longest = longest_route_json(library)
+    if longest is not None:
+        rt.add_row(longest["from"], longest["to"], f"{longest['seconds']:.2f}",
+                   str(longest["frames"]), " -> ".join(longest["via"]))
+    requestable = sum(1 for s in library.states.values() if s.requestable)
+    rt.caption = (f"{len(library.states)} moves ({requestable} requestable); the time from leaving "
+                  "one to arriving in another, as the machine routes it (skill 1, default speeds)")
+    return [st, gt, bt, lt, rt]
+
+
+def longest_route_json(library) -> dict | None:
+    """The longest of the quickest routes between two requestable moves
+    (sequencer.fsm.route.longest_route, at skill 1 and the library's fps)."""
+    from sequencer.fsm.graph import Graph
+    from sequencer.fsm.route import longest_route
+
+    graph = Graph(library)
+    route = longest_route(graph)
+    if route is None:
+        return None
+    return {"from": route.src, "to": route.dst, "frames": route.after_frames,
+            "seconds": round(route.after_frames / float(graph.fps), 6), "via": list(route.states)}
 
 
 def library_json(library) -> dict:
@@ -61,7 +85,8 @@ def library_json(library) -> dict:
             "states": list(library.states.values()), "groups": list(library.groups.values()),
             "bridges": list(library.bridges),
             "limits": {"fatigue": list(library.fatigue), "overspeed": library.overspeed,
-                       "skill": library.skill}}
+                       "skill": library.skill},
+            "longest_route": longest_route_json(library)}
 
 
 @click.command("moves")
@@ -70,9 +95,9 @@ def library_json(library) -> dict:
               default=None, help="write a contact sheet per clip (8 stills) into this folder")
 @click.option("--stick", is_flag=True, help="draw matplotlib stick figures instead of rendering")
 @json_option("Write the library as JSON to stdout: entry, fps, states, groups, bridges, "
-             "limits (schema in sequencer/cli/jsonout.py); messages go to stderr.")
+             "limits, longest_route (schema in sequencer/cli/jsonout.py); messages go to stderr.")
 def moves(library_dir: Path | None, sheet_dir: Path | None, stick: bool, as_json: bool = False) -> None:
-    """List the move library's states, groups, bridges and limits."""
+    """List the move library's states, groups, bridges and limits, and its longest route."""
     from sequencer.cli.lint import open_library
 
     library, skeleton, _ = open_library(library_dir)

@@ -18,7 +18,7 @@ from typing import Callable
 
 from sequencer.fsm.graph import EPS, Edge, Graph, next_exit
 
-__all__ = ["Leg", "Route", "find_route"]
+__all__ = ["Leg", "Route", "find_route", "route_after_leaving", "longest_route"]
 
 
 @dataclass(frozen=True)
@@ -137,3 +137,44 @@ def _dijkstra(graph: Graph, src: str, phase: float, dst: str, src_rate: float, d
                                   names + (edge.dst,), next(tiebreak), edge.dst,
                                   float(edge.entry_frame), False, edges + (edge,), new_legs))
     return None
+
+
+def route_after_leaving(graph: Graph, src: str, dst: str) -> Route | None:
+    """The quickest route the machine can take from leaving ``src`` to arriving in ``dst``,
+    with both at their default rates: over every exit point of every bridge out of ``src``
+    (a one-shot: from its start, so it leaves at its exit point), the route by
+    (``after_frames``, edges, names), the order arrive mode ranks the source's bridges in.
+    None when ``dst`` cannot be reached."""
+    state = graph.states[src]
+    rate, dst_rate = graph.default_rate(src), graph.default_rate(dst)
+    starts = [(edge, float(f)) for edge in graph.edges_from.get(src, ())
+              for f in (edge.exit_frames if state.is_loop else (0,))]
+    best = None
+    for edge, phase in starts:
+        route = find_route(graph, src, phase, dst, rate, dst_rate, first_edge=edge)
+        if route is None:
+            continue
+        key = (route.after_frames, len(route.edges), route.states)
+        if best is None or key < best[0]:
+            best = (key, route)
+    return None if best is None else best[1]
+
+
+def longest_route(graph: Graph) -> Route | None:
+    """Over all ordered pairs of distinct requestable states, the one whose quickest route
+    (``route_after_leaving``) takes longest from leaving one to arriving in the other
+    (ties: the pair's names). None when there are fewer than two requestable states or a
+    pair has no route (validation reports unreachable moves)."""
+    names = sorted(n for n, s in graph.states.items() if s.requestable and not s.from_any)
+    worst = None
+    for src in names:
+        for dst in names:
+            if src == dst:
+                continue
+            route = route_after_leaving(graph, src, dst)
+            if route is None:
+                continue
+            key = (-route.after_frames, src, dst)
+            if worst is None or key < worst[0]:
+                worst = (key, route)
+    return None if worst is None else worst[1]
