@@ -19,8 +19,10 @@ Method (per mapped joint t with source joint s):
    last mapped joint of a chain (fingers, eyes) are dropped.
 4. **Scale.** Root translation is scaled by our hip height over the source's (root height
    above its lowest rest point), the frame-0 root is put over the origin, and the floor is
-   placed under the take: the 5th percentile of the per-frame lowest joint is put at our rest
-   pose's lowest joint height.
+   placed under the take frame by frame (``mocap.grounding``): wherever the source is on its
+   floor, our lowest body surface is put on y = 0 (a smoothed correction, so the root does
+   not jump); one offset for the whole take left standing frames floating where our limbs
+   are not the performer's.
 
 **A rest pose that is not anatomical** (legs not hanging, spine not rising, root not above
 the feet: ``bodyframe.rest_is_anatomical``; the Bandai Namco dataset keeps every bone along
@@ -53,6 +55,7 @@ from sequencer.core.kinematics import forward_kinematics, sample_frames
 from sequencer.core.skeleton import Skeleton, is_ancestor, load_skeleton
 from sequencer.mocap import bodyframe as BF
 from sequencer.mocap import validate as V
+from sequencer.mocap.grounding import airborne_frames, ground_take
 from sequencer.mocap.rigs import ESSENTIAL, load_user_map, match_rig
 
 __all__ = ["RetargetReport", "retarget", "import_take", "load_take", "PRIMARY_CHILD", "CONTACT_EFFECTORS",
@@ -372,12 +375,11 @@ def retarget(take: BvhTake, skeleton: Skeleton | None = None, joint_map: dict[st
     root = pos_s[:, src[0]] * k
     root[:, [0, 2]] -= root[0, [0, 2]]
     rot = Q.normalize(rot)
-    if ground:
-        p, _ = forward_kinematics(sk, rot, root)
-        low = np.percentile(p[..., 1].min(axis=1), 5)
-        root[:, 1] += rest_t[:, 1].min() - low
     rot, root, out_fps = _resample(rot, root, take.fps, fps)
     rot = Q.canonical(rot)
+    if ground:     # per frame, from the lowest body surface (mocap.grounding)
+        low_s = _resample_track(pos_s[..., 1].min(axis=1), take.fps, out_fps)
+        root = ground_take(sk, rot, root, airborne_frames(low_s * k), out_fps)
     clip_name = name or Path(take.path).stem
     pos_t = forward_kinematics(sk, rot, root)[0]
     contacts = floor_contacts(pos_t, sk, CONTACT_EFFECTORS, contact_rule("mocap"), fps=out_fps)
@@ -447,6 +449,15 @@ def _resample(rot, root, take_fps, fps):
     t = np.arange(n) * (take_fps / fps)
     rot, root = sample_frames(rot, root, t)
     return rot, root, float(fps)
+
+
+def _resample_track(values: np.ndarray, take_fps: float, fps: float) -> np.ndarray:
+    """A per-frame scalar track at the take's rate, linearly resampled as ``_resample`` does."""
+    if abs(fps - take_fps) <= 1e-9:
+        return np.asarray(values, dtype=np.float64)
+    n = int(np.floor((len(values) - 1) * fps / take_fps)) + 1
+    t = np.arange(n) * (take_fps / fps)
+    return np.interp(t, np.arange(len(values)), values)
 
 
 def _validate(take, report, pos_s, pos_raw, idx, sk, pos_t, fps, ground, u, height_m, unit,
