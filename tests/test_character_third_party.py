@@ -393,21 +393,20 @@ def test_the_mixamo_characters_planted_feet_stay_on_the_floor(zombie):
     fixed = ch.pose(tl.skeleton, gm, timeline_contacts(tl))
     names = list(ch.joint_names)
     bind = np.linalg.inv(ch.mesh.inverse_bind_matrices())[:, :3, 3]
-    # the file is 8.2 units tall (read as metres): the tolerances of the tests above, for a
-    # human-sized rig, scale with its size (the soft IK eases a fraction of the leg's reach)
+    # the file is 8.2 units tall: brought to the dancer's height (bind.stature_scale)
     rest = tl.skeleton.rest_positions()
     size = bind[names.index("Hips"), 1] / rest[tl.skeleton.index("spine_1_base"), 1]
-    assert 3.5 < size < 5.5
+    assert 0.9 < size < 1.2
     for side in ("Left", "Right"):
         a = names.index(f"{side}Foot")
-        assert np.abs(fixed[:, a, 1, 3] - bind[a, 1]).max() < 0.01 * size
+        assert np.abs(fixed[:, a, 1, 3] - bind[a, 1]).max() < 0.02
         drift = np.linalg.norm(fixed[:, a, [0, 2], 3] - fixed[0, a, [0, 2], 3], axis=-1)
-        assert drift.max() < 0.005 * size
+        assert drift.max() < 0.005
     hips = names.index("Hips")
     assert fixed[-1, hips, 1, 3] < fixed[0, hips, 1, 3] - 0.05  # it squats
     skin = Skinner(ch.mesh)
     low = [float(skin(fixed[k])[0][:, 1].min()) for k in (0, len(fixed) // 2, len(fixed) - 1)]
-    assert max(abs(y) for y in low) < 0.02 * size              # the soles meet the floor
+    assert max(abs(y) for y in low) < 0.01                     # the soles meet the floor
 
 
 @pytest.mark.bpy

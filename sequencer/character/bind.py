@@ -7,8 +7,17 @@ A-pose. Before the timeline can drive one (``retarget``):
 normals and bind matrices together, so its skinning is unchanged) so that, as the
 generic skeleton: its left (right hip -> left hip, through the joint map) is +X, up
 (hips -> head) is +Y, so it faces +Z; its lowest vertex is on the floor (y = 0) and its
-hips are over the origin. A character taller than 10 units is taken to be in
-centimetres and scaled by 0.01.
+hips are over the origin; and it is brought to a human height (``stature_scale``).
+
+Units. glTF is metres by its specification, and an FBX has already been converted to
+metres by Blender's importer from the file's own ``UnitScaleFactor``; so the file's
+declared height is believed when it is a human one (``HUMAN_HEIGHT_M``, child to tall
+adult). Files often lie, though: a rig exported from centimetres or millimetres without
+its unit, or modelled at an arbitrary size (Quaternius's Zombie: 8.2 "metres" in a file
+that says its unit is the centimetre, i.e. already converted). So a height outside the
+range is tried in the usual mislabelled units (cm, mm, inch); if one of them gives a
+human height it is taken, and otherwise the character is scaled to the generic
+skeleton's stature (its crown's top) with a warning that says so.
 
 ``rest_alignment(mesh, joint_map, skeleton)`` gives, for every mapped joint, the world
 rotation that turns its bone (joint -> the character joint mapped to the generic child)
@@ -18,13 +27,20 @@ instead of staying 45 degrees low. The feet are left as bound (flat on the floor
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
 
 from sequencer.core.errors import AssetError
 
-__all__ = ["canonical_rest", "rest_alignment"]
+__all__ = ["canonical_rest", "rest_alignment", "stature_scale", "generic_stature",
+           "HUMAN_HEIGHT_M"]
+
+# the heights (m) taken as a human figure's, a child's to a tall adult's
+HUMAN_HEIGHT_M = (0.9, 2.4)
+# units a file's numbers are commonly in when its declared unit is wrong: cm, mm, inch
+_MISLABELLED = (("centimetres", 0.01), ("millimetres", 0.001), ("inches", 0.0254))
 
 # joints left as they are bound: a bind pose has its feet flat on the floor already (the
 # rig's ankle -> toe joint need not point the generic foot's way)
@@ -61,9 +77,13 @@ def canonical_rest(mesh, joint_map: dict, skeleton):
     m[:3, :3] = np.stack([x, y, np.cross(x, y)])          # rows: world -> canonical
     v = np.asarray(mesh.vertices, np.float64) @ m[:3, :3].T
     height = float(v[:, 1].max() - v[:, 1].min())
-    if height > 10.0:                                     # centimetres
-        m[:3, :3] *= 0.01
-        v *= 0.01
+    if not (np.isfinite(height) and height > 1e-6):
+        raise AssetError(f"{where}: its mesh has no height (or non-finite vertices)")
+    k, why = stature_scale(height, generic_stature(skeleton))
+    if why:
+        warnings.warn(f"{where}: {why}", stacklevel=2)
+    m[:3, :3] *= k
+    v *= k
     hips = (m[:3, :3] @ p[_joint(mesh, inv, "spine_1_base", where)])
     shift = np.array([-hips[0], -v[:, 1].min(), -hips[2]])
     m[:3, 3] = shift
@@ -73,6 +93,28 @@ def canonical_rest(mesh, joint_map: dict, skeleton):
     new_bind = m @ bind
     return replace(mesh, vertices=v.astype(np.float32), normals=nrm.astype(np.float32),
                    inverse_bind=np.linalg.inv(new_bind), bind_positions=new_bind[:, :3, 3])
+
+
+def generic_stature(skeleton) -> float:
+    """The generic skeleton's standing height (m): the top of its highest joint's
+    radius in the rest pose (the crown's)."""
+    rest = skeleton.rest_positions()
+    return float(np.max(rest[:, 1] + np.asarray(skeleton.radius, np.float64)))
+
+
+def stature_scale(height: float, generic: float) -> tuple[float, str]:
+    """(scale, note) for a character ``height`` units tall (its file's metres): 1 when
+    the height is human, else the first mislabelled unit giving a human height, else
+    generic / height. note is "" when the file's own size is kept, else what was done."""
+    lo, hi = HUMAN_HEIGHT_M
+    if lo <= height <= hi:
+        return 1.0, ""
+    for unit, k in _MISLABELLED:
+        if lo <= height * k <= hi:
+            return k, (f"{height:.4g} units tall, not a human height in metres: read as "
+                       f"{unit} ({height * k:.2f} m)")
+    return generic / height, (f"{height:.4g} units tall, a human height in no usual unit: "
+                              f"scaled to the dancer's {generic:.2f} m")
 
 
 def rest_alignment(mesh, joint_map: dict, skeleton) -> dict:

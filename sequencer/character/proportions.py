@@ -8,15 +8,21 @@ planted hands. ``fix_contacts`` corrects that with two-bone IK on the character'
 timeline has the limb's effector on the floor (``timeline_contacts``: the project's one
 contact detector, ``core.contacts.floor_contacts`` with the ``measured`` rule):
 
-* target height: a foot's ankle as far above its own bind height as the generic ankle is
-  above its rest height (a flat foot stays flat, a rise on the toes is kept); a hand's
-  wrist with its surface where the generic hand's is (the generic radius scaled by the
-  rig's size);
+* target height: the limb's lowest surface (the sole of the foot, the heel or the toes
+  when the timeline's foot is tilted; the palm or fingers of a hand) as high above the
+  floor as the generic limb's lowest surface (its end joints' spheres), i.e. on the floor
+  when the timeline's limb is. The character's own surface is measured from its mesh: the
+  vertices bound mostly to the end joint's subtree, placed by their joints' matrices.
+  The end joint keeps its world orientation through the IK and its subtree moves with it
+  rigidly, so that surface's drop below the end joint is known before solving, and the
+  target is exact whatever the character's size or foot shape (no generic ankle height);
 * target place: over each contact run the end joint stays where it was on the run's first
   frame (no slide);
 * the limb keeps its own bend plane (the knee or elbow turns about the upper->target line
   only as much as the new reach needs), the reach is eased near full length with
   ``core.ik.soft_reach``, and the end joint (foot, hand) keeps its world orientation.
+  The character's matrices may carry a scale (a rig brought to metres, ``bind``), so
+  rotations are undone with their inverse, not their transpose.
 
 Why not ``core.ik.solve_chains``: it solves local rotations of the generic skeleton's
 limbs (collinear rest offsets, known hinge axes); a user rig has its own bind
@@ -26,6 +32,7 @@ applies the two bone rotations to their subtrees.
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from sequencer.core.contacts import contact_rule, floor_contacts
 from sequencer.core.ik import CHAINS, SOFT_FRACTION, soft_reach
@@ -102,26 +109,116 @@ def fix_contacts(skeleton, generic_mats: np.ndarray, char_mats: np.ndarray, char
     bind = np.linalg.inv(character.mesh.inverse_bind_matrices())[:, :3, 3]
     floor = float(np.asarray(character.mesh.vertices)[:, 1].min())
     size = _size_ratio(skeleton, character, inv, bind)
+    solves = []
     for ci, chain in enumerate(CHAIN_ORDER):
         mask = np.asarray(contacts[:, ci], bool)
         upper, mid, end, tip = CHAINS[chain]
         if not mask.any() or not all(g in inv for g in (upper, mid, end)):
             continue
         u, m, e = (names.index(inv[g]) for g in (upper, mid, end))
-        ge = skeleton.index(end)
         frames = np.flatnonzero(mask)
-        gen_y = generic_mats[frames, ge, 1, 3]
         tgt = _anchored(out[:, e, :3, 3], mask)[frames]
-        if chain.startswith("leg"):
-            # the ankle as high above its bind height as the generic one above its rest
-            rise = gen_y - float(skeleton.rest_positions()[ge, 1])
-            tgt[:, 1] = float(bind[e, 1] - floor) + floor + rise
-        else:
-            # a hand: its surface on the floor where the generic hand's is
-            tgt[:, 1] = floor + np.maximum(gen_y - float(skeleton.radius[ge]), 0.0) \
-                + float(skeleton.radius[ge]) * size
+        # the generic limb's lowest surface above the floor (0 when it touches), scaled
+        ends = [skeleton.index(g) for g in _SURFACE[chain]]
+        gen = generic_mats[frames][:, ends, 1, 3] - np.asarray(skeleton.radius)[ends]
+        clearance = np.maximum(gen.min(axis=1), 0.0) * size
+        drop = _surface_drop(out, character, _subtree(parents, e), e, frames)
+        tgt[:, 1] = floor + clearance + drop
+        solves.append((u, m, e, frames, tgt, floor + clearance))
+    _reach_shift(out, solves)
+    base = out.copy()
+    for u, m, e, frames, tgt, _ in solves:
         _solve(out, parents, u, m, e, frames, tgt)
+    # the surface's vertices near the wrist or ankle also follow the forearm or shin,
+    # which the IK turned: measure again and solve again towards the difference
+    for _ in range(_MEASURE_PASSES):
+        moved = False
+        for u, m, e, frames, tgt, want in solves:
+            miss = out[frames, e, 1, 3] - _surface_drop(out, character, _subtree(parents, e),
+                                                         e, frames) - want
+            if np.abs(miss).max() > 1e-4:
+                tgt[:, 1] -= _MEASURE_STEP * miss
+                moved = True
+        if not moved:
+            break
+        out[:] = base
+        for u, m, e, frames, tgt, _ in solves:
+            _solve(out, parents, u, m, e, frames, tgt)
     return out
+
+
+# how far a planted limb may reach, as a fraction of its length, before the whole body
+# is moved towards its target (soft_reach eases the last SOFT_FRACTION), and the
+# smoothing (frames, a Gaussian's sigma) of that move so it has no corner
+REACH_FRACTION = 1.0 - 1.5 * SOFT_FRACTION
+SHIFT_SIGMA_FRAMES = 2.0
+_SHIFT_PASSES = 10
+_MEASURE_PASSES = 5
+# half steps: where a vertex at the wrist follows the forearm the sole moves about twice
+# as far as the wrist, and a full step oscillates
+_MEASURE_STEP = 0.5
+
+
+def _reach_shift(out: np.ndarray, solves: list) -> None:
+    """Move the whole character (every joint, in place) on frames where a planted limb
+    cannot reach its target: a shorter-armed rig with its hands on the floor lowers and
+    leans its body towards them, as the generic dancer's body is closer to its hands.
+    Each pass adds the mean of the limbs' overshoots (along upper -> target), smoothed
+    over frames; the targets do not move, so planted ends stay where they landed."""
+    if not solves:
+        return
+    F = out.shape[0]
+    shift = np.zeros((F, 3))
+    for _ in range(_SHIFT_PASSES):
+        need = np.zeros((F, 3))
+        count = np.zeros(F)
+        for u, m, e, frames, tgt, _ in solves:
+            length = (np.linalg.norm(out[frames, m, :3, 3] - out[frames, u, :3, 3], axis=-1)
+                      + np.linalg.norm(out[frames, e, :3, 3] - out[frames, m, :3, 3], axis=-1))
+            d = tgt - (out[frames, u, :3, 3] + shift[frames])
+            dist = np.linalg.norm(d, axis=-1)
+            over = np.maximum(dist - REACH_FRACTION * length, 0.0)
+            need[frames] += d / np.maximum(dist, 1e-12)[:, None] * over[:, None]
+            count[frames] += over > 0
+        if not count.any():
+            break
+        need /= np.maximum(count, 1.0)[:, None]
+        shift += gaussian_filter1d(need, SHIFT_SIGMA_FRAMES, axis=0, mode="nearest") \
+            if F > 1 else need
+    out[..., :3, 3] += shift[:, None]
+
+
+# the generic joints whose spheres are a chain's contact surface
+_SURFACE = {"leg_l": ("ankle_l", "foot_l", "toe_l"), "leg_r": ("ankle_r", "foot_r", "toe_r"),
+            "arm_l": ("wrist_l", "palm_l"), "arm_r": ("wrist_r", "palm_r")}
+
+
+def _surface_drop(mats: np.ndarray, character, joints: np.ndarray, e: int, frames) -> np.ndarray:
+    """(n,) how far the end joint e is above its limb's lowest vertex on ``frames``: the
+    vertices bound mostly to ``joints`` (e's subtree), skinned as the renderer skins them
+    (``skin.Skinner``, dual quaternions, on that part of the mesh only)."""
+    from dataclasses import replace
+    from sequencer.character.skin import Skinner
+    key = ("surface", e)
+    skin = character._cache.get(key)
+    mesh = character.mesh
+    if skin is None:
+        sel = np.isin(np.asarray(mesh.joints[:, 0]), joints)
+        if not sel.any():
+            sel = np.zeros(len(mesh.vertices), bool)
+            sel[0] = True                       # no vertex on the limb: any, harmless
+        part = replace(mesh, vertices=mesh.vertices[sel], normals=mesh.normals[sel],
+                       colours=mesh.colours[sel], joints=mesh.joints[sel],
+                       weights=mesh.weights[sel], faces=np.zeros((0, 3), np.int32))
+        skin = character._cache[key] = Skinner(part)
+    low = np.empty(len(frames))
+    for k in range(0, len(frames), _SKIN_CHUNK):
+        f = frames[k:k + _SKIN_CHUNK]
+        low[k:k + _SKIN_CHUNK] = skin(mats[f])[0][..., 1].min(axis=-1)
+    return mats[frames, e, 1, 3] - low
+
+
+_SKIN_CHUNK = 256
 
 
 def _anchored(end_pos: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -167,6 +264,6 @@ def _solve(out, parents, u, m, e, frames, tgt) -> None:
     _turn(out, _subtree(parents, u), a, _rotation_between(b - a, b_new - a), frames)
     c_mid = out[frames, e, :3, 3]
     _turn(out, _subtree(parents, m), b_new, _rotation_between(c_mid - b_new, c_new - b_new), frames)
-    # the foot or hand keeps its world orientation
-    fix = end_rot @ np.swapaxes(out[frames, e, :3, :3], -1, -2)
+    # the foot or hand keeps its world orientation (inv, not the transpose: a scaled rig)
+    fix = end_rot @ np.linalg.inv(out[frames, e, :3, :3])
     _turn(out, _subtree(parents, e), out[frames, e, :3, 3], fix, frames)
