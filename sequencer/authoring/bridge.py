@@ -130,6 +130,9 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
     5. ``anchor``: the root moves so that joint stays where the source had it;
     6. grounded: the root height follows the lowest body surface so something stays on
        the floor (the ends' own clearance is kept; ``airborne`` frames are only lifted);
+       a torso part resting on the floor (crown, back, shoulder, knee) is held by moving
+       the body over the floor (``cleanup.pin_torso_contacts``; the target's track moves
+       along), kept only where the finished bridge skates less and is no faster;
     7. plants carried: a hand or foot the source keeps planted past its exit, or the
        target already has planted before its entry, holds its spot (two-bone IK), plus
        explicit ``lock`` tables;
@@ -171,22 +174,43 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
     ref = (1 - w) * lowest_surface(ps, skel.radius) + w * lowest_surface(pd, skel.radius)
     air = airborne_mask(spec, n, where)
     root_t = ground(skel, rot, root_t, ref, air)
-    goals = _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd,
-                         spec.get("release", {}))
-    goals.update(_lock_goals(spec, skel, rot, root_t, n))
-    if goals:
-        rot = solve_chains(skel, rot, root_t, goals)
-        root_t = ground(skel, rot, root_t, ref, air)                # on the floor again
-    from sequencer.authoring.cleanup import settle_contacts
-    rot = settle_contacts(skel, rot, root_t, fixed_ends=True, fps=fps)   # near-floor hands and feet stay put
-    # the ends are exactly the two clips' poses
-    rot[0], root_t[0] = rs[0], ts[0]
-    rot[-1], root_t[-1] = rd[-1], td[-1]
+    from sequencer.authoring.cleanup import better_motion, pin_torso_contacts
+
+    def finish(root_t, shift):
+        return _carry_plants(spec, skel, rot, root_t, n, frames, w, ps, ws, pd + shift, wd,
+                             S, D, fs, fd, ref, air, fps, (rs, ts), (rd, td + shift))
+
+    plain = finish(root_t, np.zeros(3))
+    pinned = pin_torso_contacts(skel, rot, root_t, fps)      # a back or crown on the floor holds
+    if not np.array_equal(pinned, root_t):                   # (x, 0, z): where the body got to
+        tried = finish(pinned, pinned[-1] - root_t[-1])
+        plain = tried if better_motion(skel, tried, plain, fps) else plain
+    rot, root_t = plain
     pos, _ = forward_kinematics(skel, rot, root_t)
     contacts = detect_contacts(skel, pos, None)
     return Clip(name=name, rotations=Q.normalize(rot).astype(np.float32),
                 root_translation=root_t.astype(np.float32), fps=fps, loop=False,
                 contacts=contacts, exit_frames=(frames,), entry_frame=0)
+
+
+def _carry_plants(spec, skel, rot, root_t, n, frames, w, ps, ws, pd, wd, S, D, fs, fd, ref,
+                  air, fps, start, end):
+    """Steps 7 and 8 of build_bridge on a grounded track: the plants carried (IK, then
+    grounded again), near-floor hands and feet settled, the ends set to the two clips'
+    poses (``start``, ``end``: their (rotations, root) tracks). (rotations, root)."""
+    from sequencer.authoring.cleanup import settle_contacts
+    goals = _plant_goals(skel, n, frames, w, ps, ws, pd, wd, S, D, fs, fd,
+                         spec.get("release", {}))
+    goals.update(_lock_goals(spec, skel, rot, root_t, n))
+    root_t = root_t.copy()
+    if goals:
+        rot = solve_chains(skel, rot, root_t, goals)
+        root_t = ground(skel, rot, root_t, ref, air)                # on the floor again
+    rot = settle_contacts(skel, rot, root_t, fixed_ends=True, fps=fps)   # near-floor hands and feet stay put
+    # the ends are exactly the two clips' poses
+    rot[0], root_t[0] = start[0][0], start[1][0]
+    rot[-1], root_t[-1] = end[0][-1], end[1][-1]
+    return rot, root_t
 
 
 def _place_target(spec, skel, rs, ts, ps, ws, rd, td):

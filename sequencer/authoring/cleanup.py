@@ -22,14 +22,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from sequencer.checks.motion import ACCEL_MAX, SPEED_MAX, joint_accel, joint_speed, skating_setup
+from sequencer.checks.motion import (ACCEL_MAX, SKATE_SPEED_MAX, SPEED_MAX, joint_accel,
+                                     joint_speed, skating_setup, slide_steps)
 from sequencer.checks.thresholds import THRESHOLDS
 from sequencer.core.contacts import touching
 from sequencer.core.floor import lowest_surface
 from sequencer.core.ik import CHAINS, solve_chains
 from sequencer.core.kinematics import forward_kinematics
 
-__all__ = ["settle_contacts", "PIN_MAX_M", "EASE_FRAMES", "LIFT_MARGIN_M"]
+__all__ = ["settle_contacts", "pin_torso_contacts", "TORSO_CONTACTS", "PIN_MAX_M", "EASE_FRAMES",
+           "LIFT_MARGIN_M"]
 
 PIN_MAX_M = 0.15        # a run drifting further than this (x, z) is not pinned
 EASE_FRAMES = 3         # frames of blend into and out of a pin
@@ -144,3 +146,112 @@ def _no_faster(before: np.ndarray, after: np.ndarray, fps: float, a: int, b: int
     ok_v = v1.max(initial=0) <= max(v0.max(initial=0), 0.9 * SPEED_MAX)
     ok_a = a1.max(initial=0) <= max(a0.max(initial=0), 0.9 * ACCEL_MAX)
     return bool(ok_v and ok_a)
+
+
+# ------------------------------------------------------------------ torso contacts
+#: the body parts only the whole body can hold still: no limb's IK reaches them
+TORSO_CONTACTS = ("crown", "spine_4", "spine_5", "shoulder_l", "shoulder_r", "knee_l", "knee_r")
+#: the fraction of the speed and acceleration limits a torso pin may take the body up to
+#: (a margin for the IK and grounding that follow it)
+TORSO_LIMIT = 0.95
+
+
+def _torso_steps(skel, pos, wrot, setup):
+    """The torso contact each step k -> k + 1 bears on, as (F-1, 2) slide steps of it
+    (metres; zero where none) and (F-1,) bool: a watched torso part within the contact gap
+    at both k and k + 1, the lowest one there."""
+    F = pos.shape[0]
+    best = np.full(F - 1, np.inf)
+    steps = np.zeros((F - 1, 2))
+    for eff in TORSO_CONTACTS:
+        if eff not in skel.names or eff not in setup.effectors:
+            continue
+        j = skel.index(eff)
+        touch = touching(pos, skel.radius, j, setup.rule)
+        on = touch[:-1] & touch[1:]
+        if not on.any():
+            continue
+        par = int(skel.parents[j])
+        st = slide_steps(pos, wrot, float(skel.radius[j]), j, eff in setup.pivots,
+                         par if par >= 0 else j)
+        gap = np.abs(pos[:-1, j, 1] - skel.radius[j])
+        take = on & (gap < best)
+        best[take], steps[take] = gap[take], st[take]
+    return steps, np.isfinite(best)
+
+
+def _spread(d: np.ndarray, have: np.ndarray, ease: int) -> np.ndarray:
+    """(n, 2) per-step corrections: ``d`` on the steps that ``have`` one, and each run's
+    first / last value eased in before it and out after it over ``ease`` steps (a
+    weighted mean where two runs' ramps meet), so the body slows onto the contact
+    instead of stopping in one frame."""
+    n = len(d)
+    out = np.where(have[:, None], d, 0.0)
+    num, den = np.zeros((n, 2)), np.zeros(n)
+    i = np.arange(n)
+    for a, b in _runs(have):
+        for edge, side in ((a, i < a), (b, i > b)):
+            x = np.clip(1 - np.abs(i - edge) / (ease + 1), 0, 1)
+            w = np.where(side & ~have, x * x * (3 - 2 * x), 0.0)
+            num += w[:, None] * d[edge]
+            den += w
+    fill = ~have & (den > 0)
+    out[fill] = num[fill] / np.maximum(den[fill], 1.0)[:, None]
+    return out
+
+
+def pin_torso_contacts(skel, rot: np.ndarray, root_t: np.ndarray, fps: float = 30.0,
+                       ease: int = EASE_FRAMES) -> np.ndarray:
+    """Root translations (F, 3), a new array: a torso part on the floor (TORSO_CONTACTS:
+    the crown, the upper back, a shoulder, a knee) is held where it touches by moving
+    the whole body over the floor, since no limb's IK can hold it. A blend between two
+    poses carries the body's root along a straight lerp while the pose turns, so a back
+    or a crown resting on the floor in between slides across it; here each step of the
+    root takes away the contact point's slide (``checks.motion.slide_steps``: a rolling
+    back or a crown turning on its spot does not slide, so it moves nothing), eased in
+    and out over ``ease`` frames around each contact. The first and last ``ease`` + 1
+    steps are not changed (a bridge's ends carry the two clips' own velocities); the
+    last frame may end displaced (the caller moves the target's track along: a bridge
+    ends where its body got to). The shift is scaled down (halved up to 4 times, else
+    dropped) where the whole body would get faster (TORSO_LIMIT) than the speed and acceleration
+    limits (or than it was)."""
+    setup = skating_setup()
+    root_t = np.array(root_t, dtype=np.float64, copy=True)
+    F = root_t.shape[0]
+    if F < 2 * ease + 5:
+        return root_t
+    pos, wrot = forward_kinematics(skel, rot, root_t)
+    steps, have = _torso_steps(skel, pos, wrot, setup)
+    slides = np.linalg.norm(steps, axis=-1) * fps > SKATE_SPEED_MAX
+    if not (have & slides).any():
+        return root_t
+    d = _spread(-steps, have, ease)
+    k = np.arange(F - 1, dtype=np.float64)
+    x = np.clip(np.minimum(k, F - 2 - k) / (ease + 1), 0, 1)
+    d *= (x * x * (3 - 2 * x))[:, None]
+    c = np.zeros((F, 3))
+    c[1:, [0, 2]] = np.cumsum(d, axis=0)
+    v0, a0 = joint_speed(pos, fps).max(), joint_accel(pos, fps).max()
+    for scale in (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.1):
+        p1 = pos + scale * c[:, None, :]
+        v1, a1 = joint_speed(p1, fps).max(), joint_accel(p1, fps).max()
+        if v1 <= max(v0, TORSO_LIMIT * SPEED_MAX) and a1 <= max(a0, TORSO_LIMIT * ACCEL_MAX):
+            return root_t + scale * c
+    return root_t
+
+
+def _cost(skel, track, fps: float) -> tuple[float, float]:
+    """(how far the worst joint goes past the speed and acceleration limits, as a fraction
+    of them; the skate ratio) of a (rotations, root) track."""
+    from sequencer.checks.motion import skating
+    pos, wrot = forward_kinematics(skel, *track)
+    over = max(joint_speed(pos, fps).max(initial=0) / SPEED_MAX,
+               joint_accel(pos, fps).max(initial=0) / ACCEL_MAX, 1.0) - 1.0
+    return over, skating(pos, wrot, skel, fps).ratio
+
+
+def better_motion(skel, tried, plain, fps: float) -> bool:
+    """Whether track ``tried`` (rotations, root) skates less than ``plain`` and goes no
+    further past the speed and acceleration limits (a cleanup is kept only then)."""
+    (o1, s1), (o0, s0) = _cost(skel, tried, fps), _cost(skel, plain, fps)
+    return o1 <= o0 + 1e-9 and s1 < s0 - 1e-9

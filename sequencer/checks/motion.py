@@ -51,7 +51,7 @@ from sequencer.core.files import read_toml
 
 __all__ = ["SPEED_MAX", "ACCEL_MAX", "SKATE_SPEED_MAX", "SKATE_RATIO_MAX", "Skating",
            "skating_setup", "load_skating", "Exemptions", "load_exemptions", "joint_speed",
-           "joint_accel", "speed_violations", "slide_speeds", "SkateResult", "skating",
+           "joint_accel", "speed_violations", "slide_steps", "slide_speeds", "SkateResult", "skating",
            "skate_violations", "timeline_masks"]
 
 SPEED_MAX = THRESHOLDS["joint_speed_max_m_s"]
@@ -238,23 +238,33 @@ def _runs(values, bad, frames, check, limit, unit, names, clip, message) -> list
 
 
 # ------------------------------------------------------------------ skating
-def slide_speeds(positions: np.ndarray, world_rotations: np.ndarray | None, radius: float,
-                 joint: int, fps: float, pivot: bool = False,
-                 carrier: int | None = None) -> np.ndarray:
-    """(N-1,) m/s: horizontal speed of the effector from sample k to k + 1. An ordinary
-    effector by its joint centre; a pivot by its contact point (module docstring): the
-    material point ``radius`` under the joint at sample k, carried to sample k + 1 by the
-    world rotation of joint ``carrier`` (default: the joint's own)."""
+def slide_steps(positions: np.ndarray, world_rotations: np.ndarray | None, radius: float,
+                joint: int, pivot: bool = False, carrier: int | None = None) -> np.ndarray:
+    """(N-1, 2) metres: the effector's horizontal (x, z) step from sample k to k + 1. An
+    ordinary effector by its joint centre; a pivot by its contact point (module
+    docstring): the material point ``radius`` under the joint at sample k, carried to
+    sample k + 1 by the world rotation of joint ``carrier`` (default: the joint's own).
+    A horizontal shift of the whole body adds to these steps as it is (the footskate
+    cleanup of torso contacts, sequencer.authoring.cleanup, relies on that)."""
     p = np.asarray(np.asarray(positions)[:, joint], dtype=np.float64)
     if not pivot or world_rotations is None:
-        return np.linalg.norm(np.diff(p[:, [0, 2]], axis=0), axis=-1) * float(fps)
+        return np.diff(p[:, [0, 2]], axis=0)
     w = np.asarray(np.asarray(world_rotations)[:, joint if carrier is None else carrier],
                    dtype=np.float64)
     down = np.array([0.0, -float(radius), 0.0])
     local = Q.rotate(Q.inverse(w[:-1]), np.broadcast_to(down, (len(w) - 1, 3)))
     moved = p[1:] + Q.rotate(w[1:], local)
     step = moved - (p[:-1] + down)
-    return np.linalg.norm(step[:, [0, 2]], axis=-1) * float(fps)
+    return step[:, [0, 2]]
+
+
+def slide_speeds(positions: np.ndarray, world_rotations: np.ndarray | None, radius: float,
+                 joint: int, fps: float, pivot: bool = False,
+                 carrier: int | None = None) -> np.ndarray:
+    """(N-1,) m/s: horizontal speed of the effector from sample k to k + 1
+    (``slide_steps`` x fps)."""
+    return np.linalg.norm(slide_steps(positions, world_rotations, radius, joint, pivot,
+                                      carrier), axis=-1) * float(fps)
 
 
 @dataclass
