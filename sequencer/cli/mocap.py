@@ -100,10 +100,18 @@ def import_take(take, name, map_path, library_dir, fps, up_axis, scale, report_s
               help="shortest period (frames)")
 @click.option("--max", "max_frames", type=click.IntRange(2), default=None,
               help="longest period (frames)")
+@click.option("--start", "first", type=click.IntRange(0), default=0, show_default=True,
+              help="search from this frame of the take")
+@click.option("--end", "last", type=click.IntRange(0), default=None,
+              help="search up to this frame (default: the last)")
 @click.option("--as", "as_name", default=None, help="add the loop to the library under this name")
+@click.option("--keys", "keys_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="also write the loop as a clip key file (every frame a key; an existing "
+                   "file's sweeps, impacts and grounding settings are kept)")
 @user_library_option()
 @click.option("--shadow", is_flag=True, help="allow a built-in move's name (the user's move replaces it)")
-def loop(name, cycles, min_frames, max_frames, as_name, library_dir, shadow):
+def loop(name, cycles, min_frames, max_frames, first, last, as_name, keys_path, library_dir,
+         shadow):
     """Find the best loop window in move NAME: seam error and per-cycle root delta."""
     if as_name is not None:                                           # hardening N2
         from sequencer.library.names import check_move_name
@@ -112,11 +120,16 @@ def loop(name, cycles, min_frames, max_frames, as_name, library_dir, shadow):
     from sequencer.core.skeleton import load_skeleton
     sk = load_skeleton()
     clip, _ = resolve_clip(name, library_dir)
+    if first >= clip.num_frames or (last is not None and last <= first):
+        raise click.BadParameter(f"--start {first} / --end {last}: not a frame range of "
+                                 f"{name}'s {clip.num_frames} frames", param_hint="'--start'")
+    span = (min(last, clip.num_frames - 1) if last is not None else clip.num_frames - 1) - first
     lo = min_frames or max(4, int(round(0.4 * clip.fps)))
-    hi = max_frames or max(lo, min(int(round(3.0 * clip.fps)), (clip.num_frames - 1) // cycles))
+    hi = max_frames or max(lo, min(int(round(3.0 * clip.fps)), span // cycles))
     if lo > hi:
         raise click.BadParameter(f"--min {lo} is above --max {hi}", param_hint="'--min'")
-    res = find_loop(clip, sk, lo, hi, cycles=cycles, name=as_name or f"{name}.loop")
+    res = find_loop(clip, sk, lo, hi, cycles=cycles, name=as_name or f"{name}.loop",
+                    first=first, last=last)
     click.echo(f"loop of {name}: frames {res.start}..{res.start + res.length} "
                f"({res.length} frames, {res.length / clip.fps:.3f} s, {cycles} cycle(s))")
     click.echo(f"  seam error {res.seam_error_m * 100:.2f} cm (pose+velocity), "
@@ -124,6 +137,14 @@ def loop(name, cycles, min_frames, max_frames, as_name, library_dir, shadow):
     ct = res.cycle_translation
     click.echo(f"  per-cycle root delta: yaw {res.cycle_yaw_deg:+.2f} deg, "
                f"translation ({ct[0]:+.3f}, {ct[2]:+.3f}) m on the floor")
+    if keys_path is not None:
+        from sequencer.mocap.keys import write_loop_keys
+        head = [f"{as_name or name}: a loop cut by `sequence loop {name} --start {first}"
+                + (f" --end {last}" if last is not None else "")
+                + f" --min {lo} --max {hi} --keys {keys_path.name}`",
+                f"from frames {res.start}..{res.start + res.length} of {name} "
+                f"({clip.num_frames} frames at {clip.fps:g} fps); every frame is a key."]
+        click.echo(f"wrote {write_loop_keys(res.clip, sk, keys_path, head)}")
     if as_name:
         out = save_user_clip(library_dir, res.clip, as_name)
         add_state(library_dir, as_name, "loop", res.length, clip.fps, exit_frames=[0],

@@ -22,7 +22,7 @@ from sequencer.core.ik import CHAINS, chain_of, solve_chains
 from sequencer.mocap.retarget import CONTACT_EFFECTORS
 
 __all__ = ["LoopResult", "BlendPoint", "pose_features", "find_loop", "blend_points",
-           "build_bridge", "VEL_WEIGHT"]
+           "build_bridge", "floor_fit", "VEL_WEIGHT"]
 
 VEL_WEIGHT = 2.0
 #: how high a bridge lifts a contact it carries from its start point to its end point
@@ -56,6 +56,50 @@ def _pair_distance(fa, va, fb, vb) -> np.ndarray:
     return d + VEL_WEIGHT * dv
 
 
+def floor_fit(target: np.ndarray, source: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The floor transforms (yaw about +Y, translation with y = 0) that put each ``source``
+    pose best onto its ``target`` pose, over all joints (least squares on the floor plane:
+    2-D Procrustes about the joints' mean). target, source: (..., J, 3); returns yaw (...)
+    radians and translation (..., 3), applied as p' = R_yaw p + t. Unlike the heading
+    (root -> spine_2 on the floor), it is well defined for an upright or rolling torso."""
+    a = np.asarray(target, dtype=np.float64)
+    b = np.asarray(source, dtype=np.float64)
+    ca, cb = a.mean(-2), b.mean(-2)
+    ax, az = a[..., 0] - ca[..., None, 0], a[..., 2] - ca[..., None, 2]
+    bx, bz = b[..., 0] - cb[..., None, 0], b[..., 2] - cb[..., None, 2]
+    # R_yaw maps (x, z) to (x cos + z sin, -x sin + z cos)
+    yaw = np.arctan2((bz * ax - bx * az).sum(-1), (bx * ax + bz * az).sum(-1))
+    c, s = np.cos(yaw), np.sin(yaw)
+    t = np.zeros(ca.shape)
+    t[..., 0] = ca[..., 0] - (c * cb[..., 0] + s * cb[..., 2])
+    t[..., 2] = ca[..., 2] - (-s * cb[..., 0] + c * cb[..., 2])
+    return yaw, t
+
+
+def _seam_costs(pos: np.ndarray, lo: int, hi: int, first: int, last: int):
+    """For every window [s, s + L] inside frames first..last with lo <= L <= hi: the seam
+    cost (mean joint distance after ``floor_fit`` + VEL_WEIGHT x mean velocity difference,
+    metres per frame) and the window's motion scale (95th percentile of its per-frame joint
+    steps). Returns a list of (cost / scale, cost, L, s)."""
+    vel = np.gradient(pos, axis=0)
+    step = np.linalg.norm(np.diff(pos, axis=0), axis=-1).max(-1)        # (F-1,)
+    out = []
+    for L in range(lo, hi + 1):
+        s = np.arange(first, last - L + 1)
+        if s.size == 0:
+            continue
+        yaw, t = floor_fit(pos[s + L], pos[s])
+        rq = Q.yaw_quat(yaw)[:, None, :]
+        moved = Q.rotate(rq, pos[s]) + t[:, None, :]
+        d = np.linalg.norm(moved - pos[s + L], axis=-1).mean(-1)
+        dv = np.linalg.norm(Q.rotate(rq, vel[s]) - vel[s + L], axis=-1).mean(-1)
+        cost = d + VEL_WEIGHT * dv
+        scale = np.array([np.percentile(step[a:a + L], 95) for a in s])
+        for i in range(len(s)):
+            out.append((float(cost[i] / max(scale[i], 1e-4)), float(cost[i]), L, int(s[i])))
+    return out
+
+
 # ----------------------------------------------------------------------------- loops
 @dataclass(frozen=True)
 class LoopResult:
@@ -77,63 +121,82 @@ class LoopResult:
 
 
 def find_loop(clip: Clip, skeleton, min_len: int, max_len: int, cycles: int = 1,
-              name: str | None = None) -> LoopResult:
-    """Find the window of ``min_len..max_len`` frames (times ``cycles``) whose end pose best
-    matches its start pose after root extraction, and cut it into a loop clip.
+              name: str | None = None, first: int = 0, last: int | None = None) -> LoopResult:
+    """Find the window of ``min_len..max_len`` frames (times ``cycles``), within frames
+    ``first..last`` of the take, whose end pose best continues into its start pose, and
+    cut it into a loop clip.
 
-    The shortest window within 1% (and 1 mm) of the best error wins, so a periodic take
-    gives its period rather than a multiple of it. The residual at the seam is spread
-    linearly over the cycle (rotations by slerp, root height by lerp) so the loop closes.
+    The seam cost compares the end pose with the start pose moved on the floor onto it
+    (``floor_fit``, all joints), in position and velocity, and is judged against the
+    window's own motion (the 95th percentile of its per-frame joint steps, as the linter's
+    seam check does): a window that hardly moves (a dancer standing before the move) is
+    not a loop. The shortest window within 1 % of the best wins, so a periodic take gives
+    its period rather than a multiple of it. The residual at the seam is spread over the
+    cycle (rotations by slerp, root height by lerp) so the loop closes.
     """
     F = clip.num_frames
     cycles = max(1, int(cycles))
+    first = max(0, int(first))
+    last = F - 1 if last is None else min(F - 1, int(last))
     lo, hi = int(min_len) * cycles, int(max_len) * cycles
-    hi = min(hi, F - 1)
+    hi = min(hi, last - first)
     if lo < 2 or lo > hi:
-        raise AssetError(f"clip {clip.name!r} ({F} frames) is too short for a loop of "
-                         f"{min_len}..{max_len} frames x {cycles}")
-    feat, vel = _features_and_velocity(clip, skeleton)
-    D = _pair_distance(feat, vel, feat, vel)
-    best = []
-    for L in range(lo, hi + 1):
-        diag = np.diagonal(D, offset=L)
-        s = int(np.argmin(diag))
-        best.append((float(diag[s]), L, s))
-    emin = min(b[0] for b in best)
-    err, L, s = min((b for b in best if b[0] <= emin * 1.01 + 1e-3), key=lambda b: (b[1], b[0]))
+        raise AssetError(f"clip {clip.name!r} (frames {first}..{last} of {F}) is too short for "
+                         f"a loop of {min_len}..{max_len} frames x {cycles}")
+    pos, _ = forward_kinematics(skeleton, clip.rotations, clip.root_translation)
+    best = _seam_costs(np.asarray(pos, dtype=np.float64), lo, hi, first, last)
+    rmin = min(b[0] for b in best)
+    _, err, L, s = min((b for b in best if b[0] <= rmin * 1.01), key=lambda b: (b[2], b[0]))
     return _cut_loop(clip, skeleton, s, L, err, name or f"{clip.name}.loop")
 
 
 def _cut_loop(clip, skeleton, s, L, err, name) -> LoopResult:
-    rot = np.asarray(clip.rotations[s:s + L + 1], dtype=np.float64)
-    tr = np.asarray(clip.root_translation[s:s + L + 1], dtype=np.float64)
-    pos, wrot = forward_kinematics(skeleton, rot[[0, -1]], tr[[0, -1]])
-    sp = heading_joint(skeleton)
-    # per-cycle delta: the floor transform taking the start pose onto the end pose
-    yaw, t = align_on_floor(pos[1], pos[0], 0, sp, wrot[1, 0], wrot[0, 0])
+    """Cut frames [s, s + L] into a loop. The per-cycle delta is the floor transform that
+    puts the start pose best onto the end pose (``floor_fit``). The seam is closed the
+    motion-graph way where the take has frames before the window: over the last K frames
+    (K = min(s, L / 2)) the window crossfades (smootherstep; slerp, root lerp) into the
+    take's own frames s - K .. s moved by the delta, the motion that really leads into
+    frame s; so the loop's last frames run into the next cycle's first in position and
+    velocity. A window at the take's start spreads the residual over the cycle instead."""
+    rot_all = np.asarray(clip.rotations, dtype=np.float64)
+    tr_all = np.asarray(clip.root_translation, dtype=np.float64)
+    rot, tr = rot_all[s:s + L + 1].copy(), tr_all[s:s + L + 1].copy()
+    pw, _ = forward_kinematics(skeleton, rot, tr)
+    # per-cycle delta, its yaw counted in whole turns as the body really turned (the
+    # frame-to-frame fits summed)
+    yaw, ct = floor_fit(pw[-1], pw[0])
+    yaw = float(yaw)
+    turned = float(floor_fit(pw[1:], pw[:-1])[0].sum())
+    yaw += 2.0 * np.pi * round((turned - yaw) / (2.0 * np.pi))
     rq = Q.yaw_quat(yaw)
-    ct = tr[-1] - Q.rotate(rq, tr[0])
-    ct[1] = 0.0
-    # spread the seam residual over the cycle: target end = start moved by the delta
-    u = (np.arange(L + 1) / L)[:, None]
-    want_end = rot[0].copy()
-    want_end[0] = Q.multiply(rq, rot[0, 0])
-    corr = Q.multiply(want_end, Q.inverse(rot[-1]))           # (J, 4), applied on the left
-    corr_t = Q.slerp(Q.identity(corr.shape[:-1]), corr[None], np.broadcast_to(u, (L + 1, corr.shape[0])))
-    fixed = Q.multiply(corr_t, rot)
-    tr_fixed = tr.copy()
-    tr_fixed[:, 1] += u[:, 0] * (tr[0, 1] - tr[-1, 1])
-    # root xz: the end is the start moved by the delta by construction of ct
-    loop_clip = Clip(name, Q.canonical(fixed[:L]), tr_fixed[:L], clip.fps, loop=True,
+    K = min(int(s), L // 2)
+    if K >= 2:
+        pre_r = rot_all[s - K:s + 1].copy()
+        pre_r[:, 0] = Q.multiply(rq, pre_r[:, 0])
+        pre_t = Q.rotate(rq, tr_all[s - K:s + 1]) + ct
+        u = np.arange(K + 1) / K
+        w = u * u * u * (u * (6.0 * u - 15.0) + 10.0)
+        seg = slice(L - K, L + 1)
+        rot[seg] = Q.slerp(rot[seg], pre_r, np.broadcast_to(w[:, None], pre_r.shape[:2]))
+        tr[seg] = tr[seg] * (1 - w)[:, None] + pre_t * w[:, None]
+    else:
+        # spread the seam residual over the cycle: target end = start moved by the delta
+        u = (np.arange(L + 1) / L)[:, None]
+        want_end = rot[0].copy()
+        want_end[0] = Q.multiply(rq, rot[0, 0])
+        corr = Q.multiply(want_end, Q.inverse(rot[-1]))       # (J, 4), applied on the left
+        corr_t = Q.slerp(Q.identity(corr.shape[:-1]), corr[None],
+                         np.broadcast_to(u, (L + 1, corr.shape[0])))
+        rot = Q.multiply(corr_t, rot)
+        tr = tr + u * ((Q.rotate(rq, tr[0]) + ct) - tr[-1])[None]
+    loop_clip = Clip(name, Q.canonical(Q.normalize(rot[:L])), tr[:L], clip.fps, loop=True,
                      cycle_yaw_deg=float(np.degrees(yaw)), cycle_translation=ct,
                      contacts={k: v[s:s + L] for k, v in clip.contacts.items()},
                      exit_frames=(0,))
-    p_last = loop_clip.positions(skeleton)[-1:]
     nr, nt = loop_clip.sample(np.array([float(L)]))
     p_next = forward_kinematics(skeleton, nr, nt)[0]
     p_prev = forward_kinematics(skeleton, *loop_clip.sample(np.array([float(L - 1)])))[0]
     jump = float(np.linalg.norm(p_next - p_prev, axis=-1).max())
-    del p_last
     return LoopResult(int(s), int(L), float(err), jump, float(np.degrees(yaw)), ct, loop_clip)
 
 
