@@ -226,6 +226,7 @@ def measure_accents(plan: Plan, library, reqs, on, table, grid: BeatGrid, explic
     """(records, warnings): each accent of each on-beat request as the plan plays it."""
     fps = plan.fps
     records, warnings = [], []
+    beats = _Beats(grid, plan.frames / fps)
     for req in reqs:
         if req.index not in on:
             continue
@@ -241,10 +242,9 @@ def measure_accents(plan: Plan, library, reqs, on, table, grid: BeatGrid, explic
         worst = 0.0
         for frame, clip_frame in _landings(st, accents, _segments(plan, req.index, target), fps):
             t = frame / fps
-            near = grid.beats_between(t - 4.0, t + 4.0)
-            if len(near) == 0:
+            beat = beats.nearest(t)
+            if beat is None:
                 continue
-            beat = float(near[int(np.argmin(np.abs(near - t)))])
             err = t - beat
             worst = max(worst, abs(err) * fps)
             records.append({"request": req.index, "line": req.line, "state": target,
@@ -256,6 +256,34 @@ def measure_accents(plan: Plan, library, reqs, on, table, grid: BeatGrid, explic
                                         f"{worst:.1f} frames ({worst / fps * 1000:.0f} ms)",
                                         req.line))
     return records, warnings
+
+
+class _Beats:
+    """The grid's beats over a plan (and NEAR_S either side), once: ``nearest(t)`` is
+    the beat nearest score time t among those within NEAR_S of it (the earlier on a
+    tie), or None. The same answer as ``grid.beats_between(t - NEAR_S, t + NEAR_S)`` and
+    an argmin, per accent, which was most of the beat search's own time (the search
+    measures every candidate plan): the beats come from the same ``time_at`` of the
+    same whole beat positions, so they are the same numbers."""
+
+    NEAR_S = 4.0
+
+    def __init__(self, grid: BeatGrid, end_s: float):
+        self.grid = grid
+        self.lo, self.hi = -2 * self.NEAR_S, end_s + 2 * self.NEAR_S
+        self.b = grid.beats_between(self.lo, self.hi)
+
+    def nearest(self, t: float) -> float | None:
+        b = self.b
+        if not (self.lo + self.NEAR_S <= t <= self.hi - self.NEAR_S) or len(b) == 0:
+            near = self.grid.beats_between(t - self.NEAR_S, t + self.NEAR_S)   # off the plan
+            return float(near[int(np.argmin(np.abs(near - t)))]) if len(near) else None
+        i = int(np.searchsorted(b, t))
+        cands = [b[j] for j in (i - 1, i) if 0 <= j < len(b)
+                 and abs(b[j] - t) <= self.NEAR_S]
+        if not cands:
+            return None
+        return float(min(cands, key=lambda x: abs(x - t)))
 
 
 def _landings(st, accents, segs, fps):

@@ -90,18 +90,31 @@ def background_gradient(width: int, height: int, spec: StageSpec = STAGE) -> np.
 
 
 def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
-    """Premultiplied (H, W, 4) uint8 over a (H, W, 3) uint16 background -> (H, W, 3) uint8.
-    Only rows with some transparency are blended (the mat covers the lower rows)."""
-    out = np.ascontiguousarray(rgba[..., :3])
+    """Premultiplied (H, W, 4) uint8 over a (H, W, 3) uint16 background -> (H, W, 3) uint8:
+    rgb + round(bg * (255 - a) / 255), clipped. Only rows with some transparency are
+    blended (the mat covers the lower rows). One channel at a time on (rows, W) planes:
+    numpy's loops over a trailing axis of 3 (or a broadcast alpha of 1) are several
+    times slower than over whole rows (47 -> 21 ms a 1280x720 frame here), and the
+    bytes are the same."""
+    h, w = rgba.shape[:2]
+    out = np.empty((h, w, 3), np.uint8)
     alpha = rgba[..., 3]
     rows = np.flatnonzero(alpha.min(axis=1) < 255)
-    if rows.size:
-        r0, r1 = int(rows[0]), int(rows[-1]) + 1
-        a = alpha[r0:r1, :, None].astype(np.uint16)
-        blend = rgba[r0:r1, :, :3].astype(np.uint16)
-        blend += (bg[r0:r1] * (255 - a) + 127) // 255
-        np.minimum(blend, 255, out=blend)
-        out[r0:r1] = blend
+    if not rows.size:
+        out[...] = rgba[..., :3]
+        return out
+    r0, r1 = int(rows[0]), int(rows[-1]) + 1
+    out[:r0] = rgba[:r0, :, :3]
+    out[r1:] = rgba[r1:, :, :3]
+    inv = 255 - alpha[r0:r1].astype(np.uint16)
+    t = np.empty_like(inv)
+    for c in range(3):
+        np.multiply(inv, bg[r0:r1, :, c], out=t)
+        t += 127
+        t //= 255
+        t += rgba[r0:r1, :, c]
+        np.minimum(t, 255, out=t)
+        out[r0:r1, :, c] = t
     return out
 
 
