@@ -25,6 +25,9 @@ __all__ = ["LoopResult", "BlendPoint", "pose_features", "find_loop", "blend_poin
            "build_bridge", "floor_fit", "VEL_WEIGHT"]
 
 VEL_WEIGHT = 2.0
+#: a loop window whose per-frame joint steps (95th percentile) stay under this is still,
+#: not a loop (the dancer standing before the move)
+LOOP_MIN_STEP_M = 0.005
 #: how high a bridge lifts a contact it carries from its start point to its end point
 STEP_LIFT_M = 0.08
 PLANT_MAX_HEIGHT_M = THRESHOLDS["plant_max_height_m"]
@@ -96,7 +99,8 @@ def _seam_costs(pos: np.ndarray, lo: int, hi: int, first: int, last: int):
         cost = d + VEL_WEIGHT * dv
         scale = np.array([np.percentile(step[a:a + L], 95) for a in s])
         for i in range(len(s)):
-            out.append((float(cost[i] / max(scale[i], 1e-4)), float(cost[i]), L, int(s[i])))
+            ratio = cost[i] / scale[i] if scale[i] >= LOOP_MIN_STEP_M else np.inf
+            out.append((float(ratio), float(cost[i]), L, int(s[i])))
     return out
 
 
@@ -130,7 +134,8 @@ def find_loop(clip: Clip, skeleton, min_len: int, max_len: int, cycles: int = 1,
     (``floor_fit``, all joints), in position and velocity, and is judged against the
     window's own motion (the 95th percentile of its per-frame joint steps, as the linter's
     seam check does): a window that hardly moves (a dancer standing before the move) is
-    not a loop. The shortest window within 1 % of the best wins, so a periodic take gives
+    not a loop (under LOOP_MIN_STEP_M a frame it is not considered, unless nothing in the
+    range moves). The shortest window within 1 % of the best wins, so a periodic take gives
     its period rather than a multiple of it. The residual at the seam is spread over the
     cycle (rotations by slerp, root height by lerp) so the loop closes.
     """
@@ -145,8 +150,10 @@ def find_loop(clip: Clip, skeleton, min_len: int, max_len: int, cycles: int = 1,
                          f"a loop of {min_len}..{max_len} frames x {cycles}")
     pos, _ = forward_kinematics(skeleton, clip.rotations, clip.root_translation)
     best = _seam_costs(np.asarray(pos, dtype=np.float64), lo, hi, first, last)
+    if not np.isfinite(min(b[0] for b in best)):     # nothing moves: judge the cost alone
+        best = [(b[1], b[1], b[2], b[3]) for b in best]
     rmin = min(b[0] for b in best)
-    _, err, L, s = min((b for b in best if b[0] <= rmin * 1.01), key=lambda b: (b[2], b[0]))
+    _, err, L, s = min((b for b in best if b[0] <= rmin * 1.01 + 1e-9), key=lambda b: (b[2], b[0]))
     return _cut_loop(clip, skeleton, s, L, err, name or f"{clip.name}.loop")
 
 
