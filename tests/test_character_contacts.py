@@ -209,3 +209,129 @@ def test_planted_soles_and_palms_meet_the_floor_and_stay(character, take):
         # off it on the first frame of one plant of the six-step)
         assert err < (0.01 if chain.startswith("leg") else 0.015), (chain, err, planted)
         assert slide < 0.01, (chain, slide, planted)          # held where it landed
+
+
+# --- the Blender engines and a rig with several roots ---------------------------------
+
+def _two_root_figure():
+    """RiggedFigure with its legs as roots of their own (as a glTF skin whose joints
+    leave out the node joining them): three root joints."""
+    from sequencer.character.bind import rest_alignment
+    from sequencer.character.rig import Character
+    ch = _load("RiggedFigure")
+    par = np.array(ch.mesh.joint_parents)
+    for n in ("leg_joint_L_1", "leg_joint_R_1"):
+        par[list(ch.joint_names).index(n)] = -1
+    mesh = replace(ch.mesh, joint_parents=par)
+    sk = load_skeleton()
+    return Character(mesh, ch.joint_map, ch.source, ch.map_name,
+                     rest_alignment(mesh, ch.joint_map, sk))
+
+
+def _worker_fk(job):
+    """Joint world positions (F, J, 3) as the Blender worker poses its armature: the
+    root bone at its rest plus the root translation's motion, every bone rotated by its
+    local rotation and placed at its rest offset from its parent."""
+    from sequencer.core import quat as Q
+    rest, par = np.asarray(job["rest_positions"]), np.asarray(job["parents"])
+    rot = Q.to_matrix(np.asarray(job["rotations"]))
+    F, J = rot.shape[:2]
+    R = np.zeros((F, J, 3, 3))
+    P = np.zeros((F, J, 3))
+    for j in range(J):                                       # parents come first
+        if par[j] < 0:
+            R[:, j] = rot[:, j]
+            P[:, j] = np.asarray(job["root_translation"]) if j == 0 else rest[j]
+        else:
+            R[:, j] = R[:, par[j]] @ rot[:, j]
+            P[:, j] = P[:, par[j]] + (R[:, par[j]] @ (rest[j] - rest[par[j]]))
+    return P
+
+
+def test_a_rig_with_several_roots_gets_one_shared_root_bone_for_blender():
+    from sequencer.character.bpy_arrays import SHARED_ROOT, user_rig_job_arrays
+    from sequencer.character.proportions import timeline_contacts
+    from sequencer.render.loop import joint_matrices
+    ch = _two_root_figure()
+    assert (np.asarray(ch.mesh.joint_parents) < 0).sum() == 3
+    tl = squat_timeline(12)
+    gm = joint_matrices(tl.skeleton, tl.rotations, tl.root_translation)
+    contacts = timeline_contacts(tl)
+    job = user_rig_job_arrays(ch, tl.skeleton, gm, contacts)
+    names = job["joint_names"]
+    assert names[0] == SHARED_ROOT and set(names[1:]) == set(ch.joint_names)
+    assert (np.asarray(job["parents"]) < 0).sum() == 1        # one root for the armature
+    want = ch.pose(tl.skeleton, gm, contacts)[..., :3, 3]
+    got = _worker_fk(job)
+    idx = [list(ch.joint_names).index(n) for n in names[1:]]
+    np.testing.assert_allclose(got[:, 1:], want[:, idx], atol=1e-6)
+    # the mesh's weights follow the joints' new order
+    j = np.asarray(job["char_joints"])
+    assert [names[k] for k in j[:50, 0]] == [ch.joint_names[k] for k in ch.mesh.joints[:50, 0]]
+
+
+def test_roots_that_move_apart_are_refused_by_name():
+    from sequencer.character.bpy_arrays import user_rig_job_arrays
+    from sequencer.render.loop import joint_matrices
+    ch = _two_root_figure()
+    tl = squat_timeline(4)
+    gm = joint_matrices(tl.skeleton, tl.rotations, tl.root_translation)
+
+    class Apart:                      # a pose in which one leg's root slides away
+        source, mesh, joint_names = ch.source, ch.mesh, ch.joint_names
+
+        def pose(self, sk, mats, contacts=None):
+            w = ch.pose(sk, mats, contacts)
+            w[:, list(ch.joint_names).index("leg_joint_L_1"), 0, 3] += 0.1
+            return w
+    with pytest.raises(AssetError, match=r"RiggedFigure.*root joints to move together.*leg_joint_L_1"):
+        user_rig_job_arrays(Apart(), tl.skeleton, gm)
+
+
+@pytest.mark.bpy
+def test_a_rig_with_several_roots_exports_to_blender_and_its_bones_follow(tmp_path):
+    # export_blend with the three-root figure: Blender's armature has the shared root
+    # bone above the rig's own joints, and the bones' heads are where the retarget (with
+    # contact IK) puts the joints, on the first and the last frame
+    pytest.importorskip("bpy")
+    import json
+    import subprocess
+    import textwrap
+    from sequencer.character.bpy_arrays import SHARED_ROOT
+    from sequencer.character.proportions import timeline_contacts
+    from sequencer.render.blender import export_blend
+    from sequencer.render.loop import joint_matrices
+    ch = _two_root_figure()
+    tl = squat_timeline(12)
+    out = tmp_path / "figure.blend"
+    export_blend(tl, out, size=(64, 36), samples=1, rig=ch)
+    bones = ["leg_joint_L_1", "leg_joint_L_3", "neck_joint_2"]
+    script = textwrap.dedent("""
+        import json, sys
+        import bpy
+        bpy.ops.wm.open_mainfile(filepath=sys.argv[-2])
+        sc = bpy.context.scene
+        arm = bpy.data.objects["dancer"]
+        pos = []
+        for f in (0, 11):
+            sc.frame_set(f)
+            pos.append([list(arm.matrix_world @ arm.pose.bones[b].head)
+                        for b in json.loads(sys.argv[-1])])
+        print("RESULT " + json.dumps({"bones": [b.name for b in arm.data.bones],
+                                      "roots": [b.name for b in arm.data.bones if b.parent is None],
+                                      "pos": pos}))
+    """)
+    r = subprocess.run([sys.executable, "-c", script, "--", str(out), json.dumps(bones)],
+                       capture_output=True, text=True, timeout=120)
+    line = [x for x in r.stdout.splitlines() if x.startswith("RESULT ")]
+    assert line, r.stdout[-2000:] + r.stderr[-2000:]
+    got = json.loads(line[0][7:])
+    assert got["roots"] == [SHARED_ROOT]
+    assert set(got["bones"]) == set(ch.joint_names) | {SHARED_ROOT}
+    gm = joint_matrices(tl.skeleton, tl.rotations, tl.root_translation)
+    w = ch.pose(tl.skeleton, gm, timeline_contacts(tl))
+    b = np.asarray(got["pos"])                                  # (2, bones, 3), Z-up
+    for i, name in enumerate(bones):
+        j = list(ch.joint_names).index(name)
+        np.testing.assert_allclose(np.stack([b[:, i, 0], b[:, i, 2], -b[:, i, 1]], axis=1),
+                                   w[[0, 11], j, :3, 3], atol=2e-3)

@@ -7,7 +7,11 @@ import numpy as np
 
 from sequencer.character.mesh import DEFAULT_CHARACTER_NPZ, load_character
 
-__all__ = ["character_job_arrays", "user_rig_job_arrays"]
+__all__ = ["character_job_arrays", "user_rig_job_arrays", "SHARED_ROOT"]
+
+# the bone added above a rig with several root joints (a glTF skin whose joints are two
+# trees, e.g. the body and a helper or prop): the worker keys one root's location
+SHARED_ROOT = "sequencer_root"
 
 
 def character_job_arrays(joint_names, character=DEFAULT_CHARACTER_NPZ) -> dict:
@@ -33,15 +37,20 @@ def user_rig_job_arrays(character, skeleton, generic_mats: np.ndarray, contacts=
     rotation is its world rotation relative to the bind (D = R(t) R_bind^-1) taken
     relative to its parent's; the joints are put in parent-before-child order.
     Returns joint_names, rest_positions (Jc, 3), parents (Jc,), rotations (F, Jc, 4
-    w,x,y,z), root_translation (F, 3) and the char_* arrays."""
+    w,x,y,z), root_translation (F, 3) and the char_* arrays.
+
+    Several roots: the worker keys one root bone's location, so a bone ``SHARED_ROOT``
+    at the origin (identity rotation) is put above them and carries their common
+    translation. The retarget moves every root by the same amount (the hips' motion,
+    then the contact IK's body shift), so that is exact; roots that move apart are
+    refused with an AssetError naming them."""
     from sequencer.core import quat as Q
     from sequencer.core.errors import AssetError
     m = character.mesh
     parents = np.asarray(m.joint_parents, np.int64)
     roots = np.flatnonzero(parents < 0)
-    if len(roots) != 1:
-        raise AssetError(f"{character.source}: the Blender engines need a rig with one root "
-                         f"joint, it has {len(roots)}")
+    if len(roots) == 0:
+        raise AssetError(f"{character.source}: the rig has no root joint (its hierarchy is a cycle)")
     order, seen = [], set()
     while len(order) < len(parents):            # parents first, stable
         for j in range(len(parents)):
@@ -59,9 +68,32 @@ def user_rig_job_arrays(character, skeleton, generic_mats: np.ndarray, contacts=
     has = par >= 0
     local[:, has] = np.swapaxes(d[:, par[has]], -1, -2) @ d[:, has]
     rot = Q.normalize(Q.from_matrix(local))
-    return {"joint_names": [m.joint_names[j] for j in order], "rest_positions": bind[:, :3, 3],
-            "parents": par, "rotations": rot, "root_translation": world[:, 0, :3, 3],
+    names = [m.joint_names[j] for j in order]
+    rest = bind[:, :3, 3]
+    root_t = world[:, 0, :3, 3]
+    joint_of = new_of[np.asarray(m.joints)]
+    if len(roots) > 1:
+        new_roots = np.flatnonzero(par < 0)
+        moves = world[:, new_roots][..., :3, 3] - rest[new_roots][None]          # (F, R, 3)
+        apart = np.abs(moves - moves[:, :1]).max(axis=(0, 2))
+        if apart.max() > 1e-5:
+            bad = [names[r] for r, a in zip(new_roots, apart) if a > 1e-5]
+            raise AssetError(f"{character.source}: the Blender engines need the rig's root "
+                             f"joints to move together; {', '.join(bad[:4])} move apart from "
+                             f"{names[new_roots[0]]} (by up to {apart.max():.3f})")
+        name = SHARED_ROOT
+        while name in names:
+            name += "_"
+        names = [name] + names
+        rest = np.vstack([np.zeros(3), rest])
+        par = np.concatenate([[-1], np.where(par < 0, 0, par + 1)])
+        ident = np.broadcast_to(Q.identity(), (rot.shape[0], 1, 4))
+        rot = np.concatenate([ident, rot], axis=1)
+        root_t = moves[:, 0]
+        joint_of = joint_of + 1
+    return {"joint_names": names, "rest_positions": rest,
+            "parents": par, "rotations": rot, "root_translation": root_t,
             "char_verts": m.vertices.astype(np.float64), "char_faces": m.faces.astype(np.int64),
             "char_vcol": m.colours_linear()[:, :3].astype(np.float64),
-            "char_joints": new_of[np.asarray(m.joints)], "char_weights": m.weights.astype(np.float64),
+            "char_joints": joint_of, "char_weights": m.weights.astype(np.float64),
             "char_fmat": np.zeros(len(m.faces), np.int64)}
