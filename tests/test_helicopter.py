@@ -214,3 +214,54 @@ def test_cycle_pivot_is_the_fixed_point_and_a_loop_that_does_not_turn_is_refused
     assert x[[0, 2]] == pytest.approx(p)
     with pytest.raises(AssetError, match="does not turn"):
         cycle_pivot(0.0, np.array([0.3, 0.0, 0.0]))
+
+
+# ----------------------------------------------------------------------------- the command
+def _run(capfd, *args):
+    from sequencer.cli import main
+    capfd.readouterr()
+    try:
+        main([str(a) for a in args])
+        code = 0
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    out, err = capfd.readouterr()
+    assert "Traceback" not in out + err, err
+    return code, out, err
+
+
+def _user_take(sk, lib, name, **kw):
+    from sequencer.library.user import add_state, save_user_clip
+    c = _periodic(sk, **kw)
+    save_user_clip(lib, Clip(name, c.rotations, c.root_translation, c.fps), name)
+    add_state(lib, name, "oneshot", c.num_frames - 1, c.fps, description="test take")
+
+
+def test_loop_command_writes_keys_and_keeps_the_hand_written_settings(capfd, sk, tmp_path):
+    lib = tmp_path / "lib"
+    _user_take(sk, lib, "spin.take")
+    keys = tmp_path / "spin.toml"
+    keys.write_text('ground = true\nsweep = [{ effector = "foot_l", frames = [2, 5], '
+                    'reason = "it sweeps" }]\n')
+    code, out, err = _run(capfd, "loop", "spin.take", "--library", lib, "--start", 20,
+                          "--min", 10, "--max", 40, "--keys", keys)
+    assert code == 0, err
+    assert "30 frames" in out and f"wrote {keys}" in out
+    spec = read_toml(keys, "key file")
+    assert spec["frames"] == 30 and spec["ground"] is True and len(spec["key"]) == 30
+    assert spec["sweep"] == [{"effector": "foot_l", "frames": [2, 5], "reason": "it sweeps"}]
+    assert spec["spin_deg"] == pytest.approx(-200.0, abs=0.5)
+    assert not list(tmp_path.glob("*.part"))
+
+
+def test_loop_command_refusals_exit_2_naming_what_is_wrong(capfd, sk, tmp_path):
+    lib = tmp_path / "lib"
+    _user_take(sk, lib, "spin.take")
+    code, _, err = _run(capfd, "loop", "spin.take", "--library", lib, "--start", 500)
+    assert code == 2 and "--start" in err, err
+    _user_take(sk, lib, "still.turn", yaw_per_cycle=0.0)
+    keys = tmp_path / "still.toml"
+    code, _, err = _run(capfd, "loop", "still.turn", "--library", lib, "--start", 20,
+                        "--min", 10, "--max", 40, "--keys", keys)
+    assert code == 2 and str(keys) in err and "does not turn" in err, err
+    assert not keys.exists() and not list(tmp_path.glob("*.part"))

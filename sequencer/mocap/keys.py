@@ -204,7 +204,10 @@ def write_loop_keys(clip: Clip, skeleton, path: str | Path, header: list[str]) -
     if path.exists():
         old = read_toml(path, "key file")
         kept = {k: old[k] for k in KEPT_SETTINGS if k in old}
-    text = loop_key_text(clip, skeleton, header, kept)
+    try:
+        text = loop_key_text(clip, skeleton, header, kept)
+    except AssetError as e:
+        raise AssetError(f"{path}: {e}") from None
     with atomic_write(path) as f:
         f.write(text.encode("utf-8"))
     return path
