@@ -13,7 +13,8 @@ def _reference_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
     return np.minimum(v, 255).astype(np.uint8)
 
 
-@pytest.mark.parametrize("case", ["mixed", "opaque", "clear", "one_row"])
+@pytest.mark.parametrize("case", ["mixed", "opaque", "clear", "one_row", "binary", "binary_flipped",
+                                  "empty_with_colour"])
 def test_composite_over_matches_the_plain_formula(case):
     from sequencer.render.scene import background_gradient, composite_over
     rng = np.random.default_rng(7)
@@ -30,9 +31,18 @@ def test_composite_over_matches_the_plain_formula(case):
     elif case == "one_row":
         rgba[..., 3] = 255
         rgba[40, 10:20, 3] = 3
+    elif case.startswith("binary") or case == "empty_with_colour":
+        # a render without MSAA: every pixel empty (all zero) or opaque (the word path)
+        empty = rng.random((h, w)) < 0.5
+        rgba[..., 3] = 255
+        rgba[empty] = 0
+        if case == "binary_flipped":
+            rgba = rgba[::-1]                                    # as the read-back gives it
+        if case == "empty_with_colour":
+            rgba[0, 0] = (9, 0, 0, 0)                            # not premultiplied: planes
     bg = background_gradient(w, h)
     noisy = bg + rng.integers(0, 2, bg.shape).astype(np.uint16)  # any background, not rows
-    for b in (bg, noisy):
+    for b in (bg, noisy, noisy):                                 # the second noisy: cached
         got = composite_over(rgba, b)
         assert got.dtype == np.uint8 and got.shape == (h, w, 3) and got.flags.c_contiguous
         np.testing.assert_array_equal(got, _reference_over(rgba, b))

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import glob
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -91,11 +92,20 @@ def background_gradient(width: int, height: int, spec: StageSpec = STAGE) -> np.
 
 def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
     """Premultiplied (H, W, 4) uint8 over a (H, W, 3) uint16 background -> (H, W, 3) uint8:
-    rgb + round(bg * (255 - a) / 255), clipped. Only rows with some transparency are
-    blended (the mat covers the lower rows). One channel at a time on (rows, W) planes:
-    numpy's loops over a trailing axis of 3 (or a broadcast alpha of 1) are several
-    times slower than over whole rows (47 -> 21 ms a 1280x720 frame here), and the
-    bytes are the same."""
+    rgb + round(bg * (255 - a) / 255), clipped.
+
+    Two exact ways, the same bytes (a test compares both with the plain formula):
+    * every pixel either empty (all four bytes 0) or opaque (alpha 255), as a render
+      without MSAA (the video default) gives: the formula is then a choice per pixel, made
+      on whole 4-byte words (``_select_over``);
+    * otherwise, only the rows with some transparency are blended (the mat covers the
+      lower rows), one channel at a time on (rows, W) planes: numpy's loops over a
+      trailing axis of 3 (or a broadcast alpha of 1) are several times slower.
+    CPU time a 1280x720 frame here: 24 ms as one broadcast expression, 8.5 ms by planes,
+    4.8 ms by words."""
+    fast = _select_over(rgba, bg)
+    if fast is not None:
+        return fast
     h, w = rgba.shape[:2]
     out = np.empty((h, w, 3), np.uint8)
     alpha = rgba[..., 3]
@@ -116,6 +126,49 @@ def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
         np.minimum(t, 255, out=t)
         out[r0:r1, :, c] = t
     return out
+
+
+_BG_WORDS: dict = {}
+
+
+def _bg_words(bg: np.ndarray) -> np.ndarray | None:
+    """The background as (H, W) uint32 RGBA words (alpha 0), cached per array (Overlay
+    passes the same one every frame); None when it does not fit in bytes."""
+    hit = _BG_WORDS.get(id(bg))
+    if hit is not None and hit[0] is bg:
+        return hit[1]
+    if bg.ndim != 3 or bg.shape[2] != 3 or int(bg.max(initial=0)) > 255 or int(bg.min(initial=0)) < 0:
+        return None
+    b = np.zeros(bg.shape[:2] + (4,), np.uint8)
+    b[..., :3] = bg
+    words = b.view(np.uint32)[..., 0]
+    if len(_BG_WORDS) >= 4:
+        _BG_WORDS.clear()
+    _BG_WORDS[id(bg)] = (bg, words)
+    return words
+
+
+def _select_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray | None:
+    """composite_over when every pixel is empty (0, 0, 0, 0) or opaque (alpha 255): the
+    background where empty, the pixel where opaque (the formula's values there). None
+    when the frame has other pixels (MSAA edges) or the shapes do not suit."""
+    from PIL import Image
+    if sys.byteorder != "little" or rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4 \
+            or rgba.strides[-1] != 1 or rgba.strides[-2] != 4 or bg.shape[:2] != rgba.shape[:2]:
+        return None
+    words_bg = _bg_words(bg)
+    if words_bg is None:
+        return None
+    h, w = rgba.shape[:2]
+    words = rgba.view(np.uint32)[..., 0]
+    a = words >> 24
+    empty = a == 0
+    n_empty = np.count_nonzero(empty)
+    if n_empty != np.count_nonzero(words == 0) or n_empty + np.count_nonzero(a == 255) != a.size:
+        return None
+    sel = np.where(empty, words_bg, words)
+    # dropping the fourth byte of each word: Pillow's unpacker does it in one pass
+    return np.array(Image.frombuffer("RGBA", (w, h), sel, "raw", "RGBA", 0, 1).convert("RGB"))
 
 
 def floor_mesh(cx: float, cz: float, half: float, spec: StageSpec):
