@@ -82,6 +82,7 @@ def test_the_key_file_holds_the_data_not_a_path_outside_the_repo():
     spec = read_toml(KEYS_DIR / "helicopter.toml", "key file")
     assert spec["kind"] == "loop" and len(spec["key"]) == spec["frames"] == 33
     assert "shared" not in (KEYS_DIR / "helicopter.toml").read_text(encoding="utf-8")
+    assert "85_08" in spec["source"] and "helicopter.source.txt" in spec["source"]
     assert (KEYS_DIR / "helicopter.toml").stat().st_size < 64_000       # small
 
 

@@ -11,8 +11,8 @@ The per-cycle root delta (yaw plus a floor translation) becomes ``spin_deg``: a 
 a shift on the floor is a turn about one fixed point, so the take is moved to put that
 point at the origin (the spin's pivot) and the keys are written in the body's frame (the
 spin taken out) for the build to put back. An Euler channel that winds over the cycle (a whole turn) goes to ``[cycle]``.
-Hand-written settings of an existing key file (declared sweeps and impacts, airborne
-frames, grounding) are kept when it is written again.
+Hand-written settings of an existing key file (where the take came from, declared sweeps
+and impacts, airborne frames, grounding) are kept when it is written again.
 """
 from __future__ import annotations
 
@@ -30,7 +30,8 @@ from sequencer.core.kinematics import forward_kinematics
 __all__ = ["loop_key_text", "write_loop_keys", "KEPT_SETTINGS", "cycle_pivot"]
 
 #: settings of an existing key file that a rewrite keeps (written by hand)
-KEPT_SETTINGS = ("ground", "lift", "snap", "airborne", "sweep", "impact", "entry_frame")
+KEPT_SETTINGS = ("source", "ground", "lift", "snap", "airborne", "sweep", "impact",
+                 "entry_frame")
 ROOT_ORDER = "YXZ"       # the key files' root_rot = [yaw, pitch, roll]
 #: hands and feet held where the take puts them down (see ``_plants``)
 PLANT_EFFECTORS = ("palm_l", "palm_r", "foot_l", "foot_r")
