@@ -1,7 +1,9 @@
 """The physical limits the machine enforces: skill, drill fatigue, over-speed.
 
 - **Skill** must lie in the library's range; it scales rates and fatigue limits (the
-  scaling itself is in ``Graph``).
+  scaling itself is in ``Graph``). A move with a ``min_skill`` above the dancer's is
+  played as its ``skill_fallback`` instead, with a warning, or refused (a located error)
+  when the library names none (``apply_min_skill``).
 - **Fatigue**: a limited loop that would run past its (skill-scaled) continuous limit is
   left at the last exit point within the limit, for the rest state; after resting there
   the dancer goes back while the state is still wanted (``rest_return``).
@@ -14,7 +16,9 @@ Every function returns a ``StepResult`` (or None when the limit does not apply).
 """
 from __future__ import annotations
 
-from sequencer.core.errors import LimitError, UnreachableMoveError
+from dataclasses import replace
+
+from sequencer.core.errors import Diagnostic, LimitError, ScoreError, UnreachableMoveError
 from sequencer.core.plan import PlanWarning
 from sequencer.fsm.graph import EPS, Graph, exit_at_or_before, round_half_up
 from sequencer.fsm.playback import (SETTLE_CYCLES, Machine, Playback, StepResult, close_segment,
@@ -24,7 +28,7 @@ from sequencer.fsm.requests import Req
 from sequencer.fsm.route import find_route
 from sequencer.library.manifest import MoveLibrary
 
-__all__ = ["FROM_ANY_CROSSFADE_S", "check_skill", "is_overspeed", "overspeed_warning",
+__all__ = ["FROM_ANY_CROSSFADE_S", "check_skill", "apply_min_skill", "is_overspeed", "overspeed_warning",
            "overspeed", "fatigue", "rest_return"]
 
 FROM_ANY_CROSSFADE_S = 0.25    # entering a from_any state (bail) blends over this long
@@ -37,6 +41,32 @@ def check_skill(library: MoveLibrary, skill: float) -> None:
     if not scaling.min_skill - EPS <= skill <= scaling.max_skill + EPS:
         raise LimitError(f"skill {skill:g} is outside the library's range "
                          f"{scaling.min_skill:g}..{scaling.max_skill:g}")
+
+
+def apply_min_skill(library: MoveLibrary, requests, skill: float, path: str = "<score>"):
+    """(requests, warnings): each request for a state whose ``min_skill`` is above
+    ``skill`` asks for its ``skill_fallback`` instead (a PlanWarning at the request's
+    line); without a fallback it is a located ScoreError (every such request listed)."""
+    out, warnings, refused = [], [], []
+    for request in requests:
+        if request.move not in library.states and request.move not in library.groups:
+            out.append(request)                 # unknown: validate() reports it
+            continue
+        state = library.states[library.resolve_name(request.move)]
+        if state.min_skill is None or skill >= state.min_skill - EPS:
+            out.append(request)
+            continue
+        why = f"{state.name} needs skill {state.min_skill:g} (the dancer's is {skill:g})"
+        if state.skill_fallback is None:
+            refused.append(Diagnostic(path, request.line, request.col, why + ": raise the "
+                                      "score's skill or ask for another move",
+                                      length=request.length, source_line=request.source_line))
+            continue
+        warnings.append(PlanWarning(f"{why}: plays {state.skill_fallback} instead", request.line))
+        out.append(replace(request, move=state.skill_fallback))
+    if refused:
+        raise ScoreError(refused[0].message, refused)
+    return tuple(out), warnings
 
 
 # ------------------------------------------------------------------ over-speed

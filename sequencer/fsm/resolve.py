@@ -14,7 +14,7 @@ from sequencer.core.errors import LimitError, ScoreError
 from sequencer.core.plan import Plan, PlanWarning, RequestResult, Segment
 from sequencer.core.rate import as_fps
 from sequencer.fsm.graph import Graph
-from sequencer.fsm.limits import check_skill
+from sequencer.fsm.limits import apply_min_skill, check_skill
 from sequencer.fsm.playback import Machine, Playback, StepResult, diagnostic, trace_entry
 from sequencer.fsm.requests import Req, requests_from_score
 from sequencer.fsm.step import begin_request, step
@@ -79,7 +79,7 @@ def resolve_requests(requests: Sequence[Req], library: MoveLibrary, *, fps: int 
     fps = as_fps(fps or library.fps)  # an int, or an exact NTSC rate (core.rate)
     check_skill(library, skill)
     graph = Graph(library, skill, fps)
-    reqs = tuple(requests)
+    reqs, skill_warnings = apply_min_skill(library, tuple(requests), float(skill), path)
     order = tuple(sorted(range(len(reqs)), key=lambda i: (reqs[i].frame, reqs[i].index)))
     machine = Machine(graph, reqs, order, react, end_frame, path)
     if not reqs:
@@ -109,7 +109,7 @@ def resolve_requests(requests: Sequence[Req], library: MoveLibrary, *, fps: int 
         segments = _truncate(segments, end_frame)
         frames = end_frame
     results = _request_results(machine, collected, frames)
-    warnings = collected.warnings + _fatigue_warnings(machine, collected.fatigue, skill)
+    warnings = skill_warnings + collected.warnings + _fatigue_warnings(machine, collected.fatigue, skill)
     return Plan(fps=fps, frames=frames, segments=tuple(segments), requests=tuple(results),
                 warnings=tuple(warnings), fatigue=tuple(collected.fatigue),
                 trace=tuple(collected.trace), mode="react" if react else "arrive",

@@ -22,7 +22,10 @@ Manifest rules (each gives an AssetError naming the file and what is wrong):
     (or ``frames`` = 0 and no clip: a direct edge), ``exit_frames`` valid in its source,
     ``entry_frame`` valid in its target, and ``crossfade_frames`` in 0..frames (a direct
     edge: 0; a bridge that gives none takes the ``[library]`` default, cut to its length).
- 7. Every limit names states that exist.
+ 7. Every limit names states that exist. A state's ``min_skill`` (a move only a dancer of
+    at least that skill can do) lies within the ``[skill]`` range, and its
+    ``skill_fallback`` (played instead below it) is another state with no min_skill above
+    it.
  8. Types: names, clips, kinds, groups and bridge ends are text; numbers are finite
     numbers (not text, not booleans); every ``[[state]]``/``[[bridge]]`` is a table. An
     error in a user manifest (``extra``) names the user's file, not the built-in one.
@@ -65,6 +68,10 @@ class State:
                    slower than speed_min is refused: see rule 3)
     requestable  : may a score name it (bridge-like transit states may say no)
     description  : one line for ``sequence moves``
+    min_skill    : the lowest dancer skill that can do the move (None: any); below it a
+                   request plays ``skill_fallback`` instead, with a warning, or is refused
+                   when there is none (sequencer.fsm.limits.apply_min_skill)
+    skill_fallback : the state played instead below ``min_skill`` (None: refused)
     """
     name: str
     kind: str
@@ -82,6 +89,8 @@ class State:
     posture: str = "standing"
     floor_entry_frame: int | None = None
     speed_min: float = 0.25
+    min_skill: float | None = None
+    skill_fallback: str | None = None
 
     @property
     def is_loop(self) -> bool:
@@ -351,6 +360,7 @@ def load_library(path: str | Path = DEFAULT_LIBRARY_PATH, clip_dir: str | Path |
     fatigue, overspeed = _load_limits(limits, path, states)
     skill = SkillScaling(_num(sk, "speed_exp", 1.0, path, "skill"), _num(sk, "fatigue_exp", 1.0, path, "skill"),
                          _num(sk, "min_skill", 0.25, path, "skill"), _num(sk, "max_skill", 2.0, path, "skill"))
+    _check_state_skills(states, skill, path)
     cdir = Path(clip_dir) if clip_dir else path.parent / "clips" / "built"
     user_dirs = tuple(Path(e).parent / "clips" / "built" for e in extra or ())
     return MoveLibrary(fps=fps, entry=entry, states=states, groups=groups, bridges=bridges,
@@ -398,7 +408,10 @@ def _load_states(data: dict, path: Path, fps: int) -> dict[str, State]:
                              hold_frame=_hold(sd, frames, path, name),
                              from_any=bool(sd.get("from_any", False)),
                              posture=_posture(sd, path, name),
-                             floor_entry_frame=_frame_or_none(sd, "floor_entry_frame", frames, path, name))
+                             floor_entry_frame=_frame_or_none(sd, "floor_entry_frame", frames, path, name),
+                             min_skill=(None if sd.get("min_skill") is None
+                                        else _num(sd, "min_skill", None, path, what, 0.0, 100.0)),
+                             skill_fallback=_text(sd, "skill_fallback", path, what))
     return states
 
 
@@ -518,6 +531,27 @@ def _load_limits(limits: dict, path: Path, states: dict[str, State]
         overspeed = OverspeedLimit(str(od.get("name", "overspeed")), od["bail_state"],
                                    od["resume_state"])
     return tuple(fatigue), overspeed
+
+
+def _check_state_skills(states: dict[str, State], skill: SkillScaling, top: Path) -> None:
+    """Rule 7, skill: a state's min_skill within the [skill] range; its skill_fallback a
+    state any dancer who cannot do it can do (no min_skill above the first's)."""
+    for n, s in states.items():
+        if s.skill_fallback is not None and s.min_skill is None:
+            raise _err(top, f"state {n!r}: skill_fallback without a min_skill")
+        if s.min_skill is None:
+            continue
+        if not skill.min_skill <= s.min_skill <= skill.max_skill:
+            raise _err(top, f"state {n!r}: min_skill {s.min_skill:g} is outside the [skill] range "
+                            f"{skill.min_skill:g}..{skill.max_skill:g}")
+        fb = s.skill_fallback
+        if fb is None:
+            continue
+        if fb not in states or fb == n:
+            raise _err(top, f"state {n!r}: skill_fallback {fb!r} is not another state" + did_you_mean(fb, states))
+        if states[fb].min_skill is not None and states[fb].min_skill > s.min_skill - 1e-9:
+            raise _err(top, f"state {n!r}: skill_fallback {fb!r} needs as much skill "
+                            f"(min_skill {states[fb].min_skill:g})")
 
 
 def _posture(sd, path, name) -> str:
