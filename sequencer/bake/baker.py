@@ -14,8 +14,11 @@ Frame k of the timeline shows time k / fps. Every segment covers the plan's fram
    kinematics.align_on_floor). Height is never changed.
 3. Blending. Bridges are authored, so a boundary is normally a clean cut. A segment
    with ``crossfade_frames`` N blends over N frames from the previous segment played on
-   past its end (at its final rate, in its own alignment), so the motion carries its
-   velocity into the fade instead of freezing (slerp, after alignment).
+   past its end (in its own alignment), from its final rate slowing to a stop over the
+   fade, so the motion carries its velocity into the fade instead of freezing, and does
+   not run away from the pose it fades into (slerp, after alignment). Where N frames
+   would move a joint faster than real breaking (two far-apart poses: a headspin falling
+   into a bail), the fade takes longer, up to the whole segment (``_crossfade``).
 
 4. Plants across boundaries (footskate cleanup). A hand or foot on the floor on both
    sides of a segment boundary (a contact both clips share: ``core.contacts.touching`` with
@@ -31,13 +34,15 @@ Then forward kinematics over the whole timeline, and the checks (sequencer.check
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any, Mapping
 
 import numpy as np
 
 from sequencer.core import quat as Q
 from sequencer.core.blend import blend_poses, crossfade_weights
-from sequencer.core.contacts import contact_rule, touching
+from sequencer.core.contacts import RULES_PATH, contact_rule, touching
+from sequencer.core.files import read_toml
 from sequencer.core.ik import CHAINS, solve_chains
 from sequencer.core.errors import AssetError
 from sequencer.core.rate import as_fps
@@ -52,6 +57,8 @@ __all__ = ["bake", "rate_profile", "segment_clip_frames", "shown_clip_frames", "
 
 PIN_MAX_M = 0.15        # a shared contact travelling further than this is the clip's own motion
 PIN_EASE_FRAMES = 3     # frames over which a pin is eased out after its contact ends
+#: a crossfade is lengthened until its fastest joint is within this fraction of the limit
+CROSSFADE_SPEED_FRACTION = 1.0
 
 
 #: frames normalised and put through forward kinematics at a time (float64 within a block)
@@ -147,10 +154,7 @@ def bake(plan: Plan, clips: Mapping[str, Any], skeleton) -> Timeline:
             r, t = _moved(r, t, yaw, shift)
             nf = min(int(seg.crossfade_frames or 0), len(u) - 1)
             if nf > 0:
-                a_rot, a_root = _played_on(prev_play, len(u))
-                w = crossfade_weights(len(u), nf)
-                r, t = blend_poses(a_rot, a_root, r, t, w[:, None])
-                t = _lift_above_floor(skeleton, r, t, nf)
+                r, t = _crossfade(skeleton, prev_play, r, t, nf, float(fps))
         rot[s0:s1] = r[:-1]
         root[s0:s1] = t[:-1]
         seg_idx[s0:s1] = si
@@ -275,9 +279,54 @@ def _lift_above_floor(skeleton, r, t, n):
     return t
 
 
-def _played_on(prev_play, n):
+def _crossfade(skeleton, prev_play, r, t, nf: int, fps: float):
+    """Step 3: the segment's track (r, t) blended in from the previous clip played on.
+    The clip played on slows to a stop over the fade (its rate falls linearly to 0), so
+    it leaves with its own velocity but does not run away from the pose it fades into (a
+    spin played on at full rate drew ever further from a bail, the blend catching up at
+    30 m/s). The fade takes ``nf`` frames, or longer where that would move a joint faster
+    than real breaking: the fewest frames, up to the whole segment, whose fastest joint
+    stays within CROSSFADE_SPEED_FRACTION of the speed limit (or no faster than the two
+    clips themselves); else the slowest. (rotations, root), new arrays."""
+    own = _fastest(skeleton, r, t, fps)
+    best = None
+    for n in [nf] + list(range(nf + 2, len(t) - 1, 2)) + [len(t) - 1]:
+        if n < nf or (best is not None and n == best[0]):
+            continue
+        a_rot, a_root = _played_on(prev_play, len(t), stop=n)
+        own_a = _fastest(skeleton, a_rot, a_root, fps)
+        w = crossfade_weights(len(t), n)
+        br, bt = blend_poses(a_rot, a_root, r, t, w[:, None])
+        bt = _lift_above_floor(skeleton, br, bt, n)
+        peak = _fastest(skeleton, br[:n + 2], bt[:n + 2], fps)
+        if best is None or peak < best[1]:
+            best = (n, peak, br, bt)
+        if peak <= max(own, own_a, CROSSFADE_SPEED_FRACTION * _speed_limit()):
+            break
+    return best[2], best[3]
+
+
+def _fastest(skeleton, r, t, fps: float) -> float:
+    """The fastest joint (m/s) of a sampled track."""
+    pos, _ = forward_kinematics(skeleton, Q.normalize(r), t)
+    return _peak_step(pos) * fps
+
+
+@lru_cache(maxsize=None)
+def _speed_limit() -> float:
+    """The joint speed limit (m/s) of the [thresholds] table of assets/lint_bands.toml
+    (bake may not import sequencer.checks, which reads the same table)."""
+    return float(read_toml(RULES_PATH, "band file")["thresholds"]["joint_speed_max_m_s"])
+
+
+def _played_on(prev_play, n, stop: int | None = None):
     """The previous segment's clip continued for n frames past its end at its final rate,
-    in the previous segment's alignment: (rotations (n,J,4), root (n,3))."""
+    in the previous segment's alignment: (rotations (n,J,4), root (n,3)). ``stop``: the
+    rate falls linearly to 0 over that many frames (then the clip holds)."""
     clip, u_end, du, yaw, shift = prev_play
-    r, t = clip.sample(u_end + du * np.arange(n, dtype=np.float64))
+    k = np.arange(n, dtype=np.float64)
+    if stop:
+        k = np.minimum(k, stop)
+        k = k - k * k / (2.0 * stop)
+    r, t = clip.sample(u_end + du * k)
     return _moved(r, t, yaw, shift)
