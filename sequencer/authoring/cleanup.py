@@ -209,8 +209,9 @@ def pin_torso_contacts(skel, rot: np.ndarray, root_t: np.ndarray, fps: float = 3
     or a crown resting on the floor in between slides across it; here each step of the
     root takes away the contact point's slide (``checks.motion.slide_steps``: a rolling
     back or a crown turning on its spot does not slide, so it moves nothing), eased in
-    and out over ``ease`` frames around each contact. The first and last ``ease`` + 1
-    steps are not changed (a bridge's ends carry the two clips' own velocities); the
+    and out over ``ease`` frames around each contact. The first and last steps are not
+    changed and the shift eases in from each end over ``ease`` + 1 steps (a bridge's ends
+    carry the two clips' own velocities); the
     last frame may end displaced (the caller moves the target's track along: a bridge
     ends where its body got to). The shift is scaled down (halved up to 4 times, else
     dropped) where the whole body would get faster (TORSO_LIMIT) than the speed and acceleration
