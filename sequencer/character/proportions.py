@@ -130,20 +130,32 @@ def fix_contacts(skeleton, generic_mats: np.ndarray, char_mats: np.ndarray, char
     for u, m, e, frames, tgt, _ in solves:
         _solve(out, parents, u, m, e, frames, tgt)
     # the surface's vertices near the wrist or ankle also follow the forearm or shin,
-    # which the IK turned: measure again and solve again towards the difference
+    # which the IK turned: measure again and solve again towards the difference, on the
+    # frames still off (the others solve to the same pose again)
+    active = [np.ones(len(frames), bool) for _, _, _, frames, _, _ in solves]
     for _ in range(_MEASURE_PASSES):
         moved = False
-        for u, m, e, frames, tgt, want in solves:
-            miss = out[frames, e, 1, 3] - _surface_drop(out, character, _subtree(parents, e),
-                                                         e, frames) - want
-            if np.abs(miss).max() > 1e-4:
-                tgt[:, 1] -= _MEASURE_STEP * miss
+        for i, (u, m, e, frames, tgt, want) in enumerate(solves):
+            idx = np.flatnonzero(active[i])
+            if not idx.size:
+                continue
+            f = frames[idx]
+            miss = out[f, e, 1, 3] - _surface_drop(out, character, _subtree(parents, e), e, f) \
+                - want[idx]
+            off = np.abs(miss) > 1e-4
+            tgt[idx[off], 1] -= _MEASURE_STEP * miss[off]
+            active[i][:] = False
+            active[i][idx[off]] = True
+            if off.any():
+                # the limb's own joints from before its solve, solved again to the new
+                # targets on those frames (limbs do not share joints)
+                f = frames[idx[off]]
+                sub = _subtree(parents, u)
+                out[np.ix_(f, sub)] = base[np.ix_(f, sub)]
+                _solve(out, parents, u, m, e, f, tgt[idx[off]])
                 moved = True
         if not moved:
             break
-        out[:] = base
-        for u, m, e, frames, tgt, _ in solves:
-            _solve(out, parents, u, m, e, frames, tgt)
     return out
 
 
