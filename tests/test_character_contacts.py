@@ -335,3 +335,24 @@ def test_a_rig_with_several_roots_exports_to_blender_and_its_bones_follow(tmp_pa
         j = list(ch.joint_names).index(name)
         np.testing.assert_allclose(np.stack([b[:, i, 0], b[:, i, 2], -b[:, i, 1]], axis=1),
                                    w[[0, 11], j, :3, 3], atol=2e-3)
+
+
+@pytest.mark.parametrize("take", ["footwork.sixstep", "freeze.chair"])
+def test_the_contact_ik_adds_no_speed_or_acceleration_over_the_limits(character, take):
+    # the plants are eased in and out (a correction carried on the free motion, faded
+    # over EASE_FRAMES) and the body shift is smooth, so the IK makes no joint faster
+    # than the project's limits where the plain retarget is within them
+    from sequencer.checks.thresholds import THRESHOLDS
+    from sequencer.character.proportions import timeline_contacts
+    from sequencer.render.loop import joint_matrices
+    tl = clip_timeline(take)
+    gm = joint_matrices(tl.skeleton, tl.rotations, tl.root_translation)
+    got = []
+    for contacts in (None, timeline_contacts(tl)):
+        p = character.pose(tl.skeleton, gm, contacts)[..., :3, 3]
+        v = np.linalg.norm(np.diff(p, axis=0), axis=-1).max() * tl.fps
+        a = np.linalg.norm(np.diff(p, 2, axis=0), axis=-1).max() * tl.fps ** 2
+        got.append((v, a))
+    (v0, a0), (v1, a1) = got
+    assert v1 <= max(THRESHOLDS["joint_speed_max_m_s"], v0 + 1e-6), (v0, v1)
+    assert a1 <= max(THRESHOLDS["joint_accel_max_m_s2"], a0 + 1e-6), (a0, a1)

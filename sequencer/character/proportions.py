@@ -18,6 +18,12 @@ contact detector, ``core.contacts.floor_contacts`` with the ``measured`` rule):
   target is exact whatever the character's size or foot shape (no generic ankle height);
 * target place: over each contact run the end joint stays where it was on the run's first
   frame (no slide);
+* reach: where a planted limb cannot reach its target (a rig with shorter arms than the
+  generic dancer's, hands on the floor), the whole body is moved towards the targets,
+  smoothed over a few frames (``_reach_shift``);
+* edges: the EASE_FRAMES free frames either side of a run carry the run's edge
+  correction on the free motion, faded out by a smoothstep, so a foot or hand does not
+  jump onto or off its plant (``_ease_in_out``);
 * the limb keeps its own bend plane (the knee or elbow turns about the upper->target line
   only as much as the new reach needs), the reach is eased near full length with
   ``core.ik.soft_reach``, and the end joint (foot, hand) keeps its world orientation.
@@ -156,7 +162,52 @@ def fix_contacts(skeleton, generic_mats: np.ndarray, char_mats: np.ndarray, char
                 moved = True
         if not moved:
             break
+    for u, m, e, frames, tgt, _ in solves:
+        _ease_in_out(out, base, parents, u, m, e, frames, tgt, len(out))
     return out
+
+
+# frames over which a limb is eased onto its plant before a contact and off it after
+# (without it the foot or hand jumps by the proportions' difference on the first frame)
+EASE_FRAMES = 4
+
+
+def _ease_in_out(out, base, parents, u, m, e, frames, tgt, F: int) -> None:
+    """Solve the EASE_FRAMES free frames either side of each contact run with the end
+    joint where the free motion puts it plus the run's first (before) or last (after)
+    correction, weighted by a smoothstep of how near the run they are; the nearer run
+    wins between two close runs."""
+    mask = np.zeros(F, bool)
+    mask[frames] = True
+    at = np.full(F, -1)
+    at[frames] = np.arange(len(frames))
+    best_w = np.zeros(F)
+    best_i = np.full(F, -1)
+    starts = frames[~np.isin(frames - 1, frames)]
+    ends = frames[~np.isin(frames + 1, frames)]
+    for edge, step in ((starts, -1), (ends, 1)):
+        for k in range(1, EASE_FRAMES + 1):
+            f = edge + step * k
+            ok = (f >= 0) & (f < F)
+            f, src = f[ok], edge[ok]
+            ok = ~mask[f]
+            f, src = f[ok], src[ok]
+            x = 1.0 - k / (EASE_FRAMES + 1.0)
+            w = x * x * (3.0 - 2.0 * x)
+            better = w > best_w[f]
+            best_w[f[better]] = w
+            best_i[f[better]] = at[src[better]]
+    ease = np.flatnonzero(best_i >= 0)
+    if not ease.size:
+        return
+    # the correction the plant made on its edge frame, carried on the free motion and
+    # faded out (not a pull towards the planted place: a foot kicking away would lag)
+    edge = frames[best_i[ease]]
+    offset = tgt[best_i[ease]] - base[edge, e, :3, 3]
+    target = base[ease, e, :3, 3] + best_w[ease, None] * offset
+    sub = _subtree(parents, u)
+    out[np.ix_(ease, sub)] = base[np.ix_(ease, sub)]
+    _solve(out, parents, u, m, e, ease, target)
 
 
 # how far a planted limb may reach, as a fraction of its length, before the whole body
