@@ -86,3 +86,21 @@ def test_the_overspeed_bail_score_bakes_with_no_speed_or_acceleration_warning():
     tl = timeline_for_plan(pl, library)
     issues = check_timeline(tl, exempt=timeline_exemptions(pl, library))
     assert not [i.message for i in issues if i.check in ("joint.speed", "joint.accel")]
+
+
+def test_the_baker_holds_a_foot_caught_sliding_at_an_in_between_rate():
+    # footwork.sixstep played at 1.024 shows in-between poses its linter never saw: a
+    # foot leaving or reaching its spot near the floor is caught sliding there
+    from sequencer.bake.baker import pin_sliding_contacts
+    sk = load_skeleton()
+    c = load_clip(BUILT / "footwork.sixstep.npz")
+    r, t = c.sample(np.arange(160) * 1.037)
+    pos, wrot = forward_kinematics(sk, r, t)
+    before = skating(pos, wrot, sk, 30.0)
+    out = pin_sliding_contacts(sk, r.astype(np.float32), t, 30.0)
+    pos2, wrot2 = forward_kinematics(sk, out.astype(np.float64), t)
+    after = skating(pos2, wrot2, sk, 30.0)
+    assert before.skating_frames > 0
+    assert after.skating_frames < before.skating_frames
+    step = np.linalg.norm(np.diff(pos2, axis=0), axis=-1).max()
+    assert step <= np.linalg.norm(np.diff(pos, axis=0), axis=-1).max() + 1e-6   # no faster

@@ -29,6 +29,12 @@ Frame k of the timeline shows time k / fps. Every segment covers the plan's fram
    new segment is the new clip's own motion, and is left alone; so is a pin that would
    jolt the body more than it was (a larger one-frame acceleration around it) or make it
    faster (its ease-out catching the clip up: a larger one-frame step).
+5. Sliding contacts (footskate cleanup inside segments). A clip played at a rate other
+   than its own shows in-between poses its linter never saw, and a hand or foot leaving
+   or reaching its spot near the floor is caught sliding there. Each contact run (the
+   same detector) with a step faster than the skate limit that stays within PIN_MAX_M is
+   held at its stillest spot, eased in and out over PIN_EASE_FRAMES frames, under the
+   same guards (``pin_sliding_contacts``).
 
 Then forward kinematics over the whole timeline, and the checks (sequencer.checks.timeline).
 """
@@ -53,6 +59,7 @@ from sequencer.core.plan import Plan, Segment
 from sequencer.core.timeline import Timeline
 
 __all__ = ["bake", "rate_profile", "segment_clip_frames", "shown_clip_frames", "pin_shared_contacts",
+           "pin_sliding_contacts",
            "PIN_MAX_M", "PIN_EASE_FRAMES"]
 
 PIN_MAX_M = 0.15        # a shared contact travelling further than this is the clip's own motion
@@ -165,6 +172,7 @@ def bake(plan: Plan, clips: Mapping[str, Any], skeleton) -> Timeline:
     for a in range(0, total, BAKE_BLOCK_FRAMES):          # unit quaternions, in place
         rot[a:a + BAKE_BLOCK_FRAMES] = Q.normalize(rot[a:a + BAKE_BLOCK_FRAMES])
     rot = pin_shared_contacts(skeleton, rot, root, seg_idx, copy=False)
+    rot = pin_sliding_contacts(skeleton, rot, root, float(fps), copy=False)
     pos = np.empty((total, J, 3), dtype=np.float32)
     for a in range(0, total, BAKE_BLOCK_FRAMES):          # float64 within a block
         b = min(total, a + BAKE_BLOCK_FRAMES)
@@ -235,6 +243,54 @@ def pin_shared_contacts(skeleton, rot: np.ndarray, root: np.ndarray, segment: np
                 rot[b:stop] = tried                 # a pin that adds no jolt of its own
                 #                                     and no faster step (its ease-out)
                 pos[a0:min(F, stop + 2)] = new
+    return rot
+
+
+def pin_sliding_contacts(skeleton, rot: np.ndarray, root: np.ndarray, fps: float,
+                         copy: bool = True) -> np.ndarray:
+    """Step 5 of the module docstring: rotations (F, J, 4), a new array (``copy=False``:
+    ``rot`` itself), with each hand or foot contact run that slides (a step faster than
+    the skate limit) but stays within PIN_MAX_M held at its stillest spot, eased in and
+    out over PIN_EASE_FRAMES frames (two-bone IK); a pin that adds a jolt or a faster
+    step is not kept. A clip played at a rate other than its own shows in-between poses
+    its linter never saw: a foot leaving or reaching its spot near the floor is caught
+    sliding there."""
+    rot = np.array(rot, copy=True) if copy else rot
+    F = rot.shape[0]
+    if F < 3:
+        return rot
+    rule = contact_rule("skate")
+    limit = _threshold("skate_speed_max_m_s") / fps          # metres per frame
+    pos, _ = world_arrays(skeleton, rot, root, rotations_out=False)
+    for chain, (_, _, _, tip) in CHAINS.items():
+        if tip not in skeleton.names:
+            continue
+        j = skeleton.index(tip)
+        touch = touching(pos, skeleton.radius, j, rule)
+        d = np.diff(np.concatenate([[0], touch.astype(np.int8), [0]]))
+        for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1):
+            xz = pos[a:b + 1, j][:, [0, 2]]
+            step = np.linalg.norm(np.diff(xz, axis=0), axis=-1)
+            if b <= a or step.max() <= limit:
+                continue
+            k = int(np.argmin(np.r_[step[:1], np.minimum(step[:-1], step[1:]), step[-1:]]))
+            if np.linalg.norm(xz - xz[k], axis=-1).max() > PIN_MAX_M:
+                continue
+            s0, s1 = max(0, a - PIN_EASE_FRAMES), min(F, b + 1 + PIN_EASE_FRAMES)
+            i = np.arange(s0, s1)
+            x = np.clip(1 - np.maximum(a - i, i - b).clip(min=0) / (PIN_EASE_FRAMES + 1), 0, 1)
+            goal = pos[s0:s1, j].copy()
+            goal[:, 0], goal[:, 2] = xz[k, 0], xz[k, 1]
+            tried = solve_chains(skeleton, rot[s0:s1], root[s0:s1], {chain: dict(
+                tip=goal, end_world=None, pole=None, weight=x * x * (3 - 2 * x))})
+            a0, a1 = max(0, s0 - 2), min(F, s1 + 2)
+            new = pos[a0:a1].copy()
+            new[s0 - a0:s1 - a0], _ = forward_kinematics(skeleton, tried, root[s0:s1])
+            was = pos[a0:a1]
+            if (_peak_accel(new) <= _peak_accel(was) + 1e-9
+                    and _peak_step(new) <= _peak_step(was) + 1e-9):
+                rot[s0:s1] = tried
+                pos[a0:a1] = new
     return rot
 
 
@@ -313,10 +369,15 @@ def _fastest(skeleton, r, t, fps: float) -> float:
 
 
 @lru_cache(maxsize=None)
+def _threshold(name: str) -> float:
+    """A limit of the [thresholds] table of assets/lint_bands.toml (bake may not import
+    sequencer.checks, which reads the same table)."""
+    return float(read_toml(RULES_PATH, "band file")["thresholds"][name])
+
+
 def _speed_limit() -> float:
-    """The joint speed limit (m/s) of the [thresholds] table of assets/lint_bands.toml
-    (bake may not import sequencer.checks, which reads the same table)."""
-    return float(read_toml(RULES_PATH, "band file")["thresholds"]["joint_speed_max_m_s"])
+    """The joint speed limit, m/s."""
+    return _threshold("joint_speed_max_m_s")
 
 
 def _played_on(prev_play, n, stop: int | None = None):
