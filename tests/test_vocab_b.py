@@ -1,5 +1,5 @@
-"""Issue 21, vocabulary B: backspin, turtle, the 1990, the baby freeze, the headstand freeze
-and the air chair (a freeze for a dancer above skill 1). Each is a state of the built-in
+"""Issue 21, vocabulary B: backspin, turtle, the 1990, the baby freeze and the air chair (a
+freeze for a dancer above skill 1); the headstand freeze is not done yet. Each is a state of the built-in
 library, built from its key file, lint clean, requestable by name in a score that bakes
 clean; the air chair's skill limit is data (``min_skill`` / ``skill_fallback``) that the
 state machine honours."""
@@ -18,14 +18,15 @@ from sequencer.core.skeleton import load_skeleton
 from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
 
 #: state -> its clip, and what the state needs around it to lint (the bridges' other ends)
-STATES = ("backspin", "freeze.baby", "freeze.airchair")
-LOOPS = ("backspin",)
+STATES = ("backspin", "turtle", "handspin.1990", "freeze.baby", "freeze.airchair")
+LOOPS = ("backspin", "turtle", "handspin.1990")
 FREEZES = ("freeze.baby", "freeze.airchair")
 #: the bridges of my own authoring (the freezes reuse the chair's bridge clips)
-BRIDGES = ("windmill.to.backspin", "backspin.to.windmill")
+BRIDGES = ("windmill.to.backspin", "backspin.to.windmill", "footwork.to.turtle", "turtle.to.footwork",
+           "footwork.to.1990", "1990.to.footwork")
 #: bridges that still skate (the back slides between two pivots); held by the ratchet in
 #: tests/test_lint.py, not here
-SKATING_BRIDGES = {"windmill.to.backspin", "backspin.to.windmill"}
+SKATING_BRIDGES = {"windmill.to.backspin", "backspin.to.windmill", "turtle.to.footwork"}
 OTHERS = ("windmill", "footwork.sixstep", "freeze.chair", "toprock", "footwork.to.freeze",
           "freeze.to.footwork", "getup")
 
@@ -67,6 +68,8 @@ def test_each_move_can_be_entered_and_left(library):
     assert ok, bad
     edges = {(b.src, b.dst) for b in library.bridges}
     assert {("windmill", "backspin"), ("backspin", "windmill")} <= edges
+    for loop in ("turtle", "handspin.1990"):
+        assert {("footwork.sixstep", loop), (loop, "footwork.sixstep")} <= edges
     for f in FREEZES:
         assert {("footwork.sixstep", f), (f, "footwork.sixstep"), (f, "toprock")} <= edges
 
@@ -110,6 +113,8 @@ def test_each_loop_spins_as_its_band_says_and_the_contact_turns_on_the_spot(repo
         band = bands[n]
         assert band.lo is not None and band.lo <= abs(rows[n].yaw_rev_s) <= band.hi, n
     assert 1.0 <= abs(rows["backspin"].yaw_rev_s) <= 3.0
+    assert 1 / 3.0 <= abs(rows["turtle"].yaw_rev_s) <= 1 / 1.2
+    assert 1.0 <= abs(rows["handspin.1990"].yaw_rev_s) <= 3.0
 
 
 def test_each_move_declares_its_contacts_as_data():
@@ -119,6 +124,11 @@ def test_each_move_declares_its_contacts_as_data():
     assert {e for e, _ in baby.each} == {"palm_l", "palm_r"}
     assert dict(baby.near)["head"] <= 0.05
     assert {j for j, _, _ in baby.braced} == {"elbow_r", "knee_l"}    # knee on the elbow
+    turtle = exp["turtle"]
+    assert {e for e, _ in turtle.each} == {"palm_l", "palm_r"}
+    assert [({*g}, f) for g, f in turtle.any] == [({"palm_l", "palm_r"}, 1.0)]     # walks on them
+    assert {j for j, _, _ in turtle.braced} == {"elbow_l", "elbow_r"}             # in the belly
+    assert {e for e, _ in exp["handspin.1990"].each} == {"palm_r"}                # one hand
     air = exp["freeze.airchair"]
     assert {e for e, _ in air.each} == {"palm_r"}                      # one hand
     assert {j for j, _, _ in air.braced} == {"elbow_r"}
@@ -127,6 +137,19 @@ def test_each_move_declares_its_contacts_as_data():
 def _hold_pose(sk, name):
     c = load_clip(BUILT_DIR / f"{name}.npz")
     return forward_kinematics(sk, c.rotations, c.root_translation)[0][20]
+
+
+def test_the_1990_turns_on_one_hand_upside_down_over_it(sk):
+    """The support hand holds its spot all the way round (it pivots, it does not slide), the
+    body is upside down (the hips above the head) and its weight is over the hand."""
+    c = load_clip(BUILT_DIR / "handspin.1990.npz")
+    pos = forward_kinematics(sk, c.rotations, c.root_translation)[0]
+    palm, hips, head = (sk.index(j) for j in ("palm_r", "spine_1_base", "head"))
+    assert np.ptp(pos[:, palm, [0, 2]], axis=0).max() <= 0.01
+    assert (pos[:, hips, 1] - pos[:, head, 1] >= 0.4).all()
+    w = sk.radius ** 3
+    com = (pos * w[None, :, None]).sum(1) / w.sum()
+    assert np.linalg.norm((com - pos[:, palm])[:, [0, 2]], axis=1).max() <= 0.05
 
 
 def test_the_air_chair_is_held_high_on_one_hand_over_its_centre_of_mass(sk):
@@ -157,6 +180,10 @@ def _bake_clean(library, text):
     ("0:00 windmill\n0:02 backspin for 2s\n0:05 windmill\n",
      ("backspin", "windmill.to.backspin", "backspin.to.windmill")),
     ("0:00 footwork.sixstep\n0:02 freeze.baby hold 1s\n0:05 footwork.sixstep\n", ("freeze.baby",)),
+    ("0:00 footwork.sixstep\n0:02 handspin.1990 for 2s\n0:06 footwork.sixstep\n",
+     ("handspin.1990", "footwork.to.1990", "1990.to.footwork")),
+    ("0:00 footwork.sixstep\n0:02 handspin for 1s\n", ("handspin.1990",)),   # the group name
+    ("0:00 footwork.sixstep\n0:02 turtle for 2s\n", ("turtle", "footwork.to.turtle")),
     # a skilled dancer plays every move faster (skill scales the default speeds), so the
     # score asks for speed 1 to keep the footwork within the real-breaking bounds
     ("skill 1.2\n0:00 footwork.sixstep speed 1\n0:02 freeze.airchair hold 1s speed 1\n"
