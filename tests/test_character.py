@@ -2,7 +2,7 @@
 skinning and the glTF skin export (sequencer.character)."""
 from __future__ import annotations
 
-import hashlib
+import io
 import json
 import subprocess
 import sys
@@ -24,6 +24,7 @@ from sequencer.render.loop import joint_matrices
 from sequencer.core.skeleton import DEFAULT_SKELETON_PATH, load_skeleton
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from build_compare import assert_same_arrays  # noqa: E402
 from test_blender import small_timeline  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -104,8 +105,10 @@ def test_colours_by_region(mesh):
 def test_committed_asset_is_the_build_of_the_committed_profile(mesh, sk):
     prof = load_profile(sk, DEFAULT_PROFILE_PATH, DEFAULT_SKELETON_PATH)
     assert mesh.profile_sha256 == prof.digest, "body.toml changed: run python -m sequencer.character.build"
-    rebuilt = npz_bytes(build_character())
-    assert hashlib.sha256(rebuilt).hexdigest() == hashlib.sha256(DEFAULT_CHARACTER_NPZ.read_bytes()).hexdigest()
+    rebuilt = np.load(io.BytesIO(npz_bytes(build_character())))   # across CPUs: within
+    with np.load(DEFAULT_CHARACTER_NPZ) as committed:              # build_compare's tolerance
+        assert_same_arrays({k: rebuilt[k] for k in rebuilt.files},
+                           {k: committed[k] for k in committed.files})
 
 
 def test_build_is_deterministic_at_a_coarse_grid():

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from build_compare import assert_same_clip
 
 from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
 from sequencer.authoring.core import build_keyed
@@ -89,7 +90,9 @@ def test_the_key_file_holds_the_data_not_a_path_outside_the_repo():
 def test_the_committed_clip_is_what_its_key_file_builds(sk, library, tmp_path):
     clips = build_all(library, sk, only={"helicopter"})
     write_clip(clips["helicopter"], tmp_path / "helicopter.npz")
-    assert (tmp_path / "helicopter.npz").read_bytes() == (BUILT_DIR / "helicopter.npz").read_bytes()
+    write_clip(clips["helicopter"], tmp_path / "again.npz")       # bytes: on one machine
+    assert (tmp_path / "helicopter.npz").read_bytes() == (tmp_path / "again.npz").read_bytes()
+    assert_same_clip(clips["helicopter"], load_clip(BUILT_DIR / "helicopter.npz"), "helicopter")
 
 
 def test_helicopter_and_its_bridges_pass_the_linter(sk, library):

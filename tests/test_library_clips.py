@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from build_compare import assert_same_clip
 
 from sequencer.authoring.build import BUILT_DIR, build_all
 from sequencer.checks.lint import BRIDGE_MAX_M, lint_library, load_bands
@@ -140,11 +141,8 @@ def test_power_move_yaw_rates_lie_in_their_bands(lib, rows):
 def test_the_build_reproduces_the_committed_clips(lib, clips, skel):
     built = build_all(lib, skel)
     assert set(built) == set(clips)
-    for n, c in built.items():
-        np.testing.assert_array_equal(c.rotations, clips[n].rotations, err_msg=n)
-        np.testing.assert_array_equal(c.root_translation, clips[n].root_translation, err_msg=n)
-        assert sorted(c.contacts) == sorted(clips[n].contacts), n
-        assert c.exit_frames == clips[n].exit_frames, n
+    for n, c in built.items():               # within build_compare's tolerances: see there
+        assert_same_clip(c, clips[n], n)
 
 
 def test_the_build_writes_the_same_bytes_twice(tmp_path, clips):
