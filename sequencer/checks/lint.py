@@ -47,6 +47,10 @@ Checks
     effector within the [contacts.skate] gap on two or more frames) sliding faster than
     skate_speed_max_m_s, on at most skate_ratio_max of the contact frames; a declared
     ``sweep`` (effector, frames, reason) is not counted there.
+ 11. play rates (``sequencer.checks.rates``): every state's speed_max x its clip's
+    fastest joint <= joint_speed_max_m_s and speed_max^2 x its largest acceleration <=
+    joint_accel_max_m_s2 (check 9's figures, declared impacts exempt), as the machine may
+    play it that fast; a violation names the state and the highest speed_max that passes.
  7. graph: strongly connected; every bridge's exit frames exist in its source's clip and
     its entry frame in its target's; every limit and group names states that exist;
     every state and bridge has a built clip whose kind, fps and sample count match the
@@ -63,6 +67,7 @@ import numpy as np
 
 from sequencer.checks import measures as M
 from sequencer.checks import motion as MO
+from sequencer.checks import rates as RA
 from sequencer.checks.bridges import (BRIDGE_MAX_M, BRIDGE_VELOCITY_MAX_M, bridge_endpoints,
                                       bridge_velocities, graph_violations, next_first)
 from sequencer.checks.thresholds import FLOOR_MAX_DEPTH_M, QUAT_NORM_TOL, THRESHOLDS
@@ -303,6 +308,8 @@ class ClipRow:
     skate_pct: float = 0.0         # check 10: skating contact frames, % of contact frames
     contact_frames: int = 0        # check 10: contact frames (all watched effectors)
     low_cm: float = 0.0            # the lowest body surface over the clip
+    speed_peak: RA.Peak | None = None  # check 9's fastest joint outside declared impacts
+    accel_peak: RA.Peak | None = None  # ... and largest acceleration (check 11 scales them)
     violations: int = 0
 
 
@@ -488,12 +495,24 @@ def _motion_checks(clip, skeleton, row: ClipRow, ex: MO.Exemptions) -> list[M.Vi
     a = MO.joint_accel(pos, clip.fps)
     row.speed_m_s = float(v.max()) if v.size else 0.0
     row.accel_m_s2 = float(a.max()) if a.size else 0.0
+    imp = ex.impact_mask(frames)
+    row.speed_peak = _peak(np.where((imp[1:] | imp[:-1])[:, None], 0.0, v), frames[1:],
+                           skeleton.names)
+    row.accel_peak = _peak(np.where(imp[1:-1, None], 0.0, a), frames[1:-1], skeleton.names)
     row.low_cm = float(M.lowest_surface(pos[:F], skeleton.radius).min()) * 100
     m = F + 1 if clip.loop else F
     sk = MO.skating(pos[:m], wrot[:m], skeleton, clip.fps, counted=F, frames=frames[:m],
                     sweep=ex.sweep_masks(frames[:m]))
     row.skate_pct, row.contact_frames = sk.ratio * 100, sk.contact_frames
     return recs + MO.skate_violations(sk, clip.name)
+
+
+def _peak(values: np.ndarray, frames: np.ndarray, names) -> RA.Peak:
+    """The largest entry of a (samples, joints) array, with its joint and frame."""
+    if not values.size:
+        return RA.Peak(0.0)
+    k, j = np.unravel_index(int(np.argmax(values)), values.shape)
+    return RA.Peak(float(values[k, j]), names[j], int(frames[k]))
 
 
 # -------------------------------------------------------------------- library
@@ -545,10 +564,13 @@ def lint_library(library, clips: Mapping[str, object], skeleton,
         if v.clip in rows:
             rows[v.clip].violations += 1
     report.violations += bridge_recs
+    rate_recs = RA.rate_violations(library, {n: (r.speed_peak, r.accel_peak)
+                                             for n, r in rows.items() if r.speed_peak})
+    report.violations += rate_recs
     graph = graph_violations(library, clips, skeleton)
     clip_of = {s.name: s.clip for s in library.states.values()}
     clip_of.update({b.name: b.clip for b in library.bridges if b.clip})
-    for v in graph:
+    for v in graph + rate_recs:
         row = rows.get(clip_of.get(v.clip, ""))
         if row is not None:
             row.violations += 1
