@@ -1,5 +1,5 @@
-"""Issue 21, vocabulary B: backspin, turtle, the 1990, the baby freeze and the air chair (a
-freeze for a dancer above skill 1); the headstand freeze is not done yet. Each is a state of the built-in
+"""Issue 21, vocabulary B: backspin, turtle, the 1990, the baby freeze, the headstand freeze
+and the air chair (a freeze for a dancer above skill 1). Each is a state of the built-in
 library, built from its key file, lint clean, requestable by name in a score that bakes
 clean; the air chair's skill limit is data (``min_skill`` / ``skill_fallback``) that the
 state machine honours."""
@@ -18,9 +18,9 @@ from sequencer.core.skeleton import load_skeleton
 from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
 
 #: state -> its clip, and what the state needs around it to lint (the bridges' other ends)
-STATES = ("backspin", "turtle", "handspin.1990", "freeze.baby", "freeze.airchair")
+STATES = ("backspin", "turtle", "handspin.1990", "freeze.baby", "freeze.headstand", "freeze.airchair")
 LOOPS = ("backspin", "turtle", "handspin.1990")
-FREEZES = ("freeze.baby", "freeze.airchair")
+FREEZES = ("freeze.baby", "freeze.headstand", "freeze.airchair")
 #: the bridges of my own authoring (the freezes reuse the chair's bridge clips)
 BRIDGES = ("windmill.to.backspin", "backspin.to.windmill", "footwork.to.turtle", "turtle.to.footwork",
            "footwork.to.1990", "1990.to.footwork")
@@ -129,6 +129,7 @@ def test_each_move_declares_its_contacts_as_data():
     assert [({*g}, f) for g, f in turtle.any] == [({"palm_l", "palm_r"}, 1.0)]     # walks on them
     assert {j for j, _, _ in turtle.braced} == {"elbow_l", "elbow_r"}             # in the belly
     assert {e for e, _ in exp["handspin.1990"].each} == {"palm_r"}                # one hand
+    assert {e for e, _ in exp["freeze.headstand"].each} == {"crown", "palm_l", "palm_r"}  # a tripod
     air = exp["freeze.airchair"]
     assert {e for e, _ in air.each} == {"palm_r"}                      # one hand
     assert {j for j, _, _ in air.braced} == {"elbow_r"}
@@ -150,6 +151,22 @@ def test_the_1990_turns_on_one_hand_upside_down_over_it(sk):
     w = sk.radius ** 3
     com = (pos * w[None, :, None]).sum(1) / w.sum()
     assert np.linalg.norm((com - pos[:, palm])[:, [0, 2]], axis=1).max() <= 0.05
+
+
+def test_the_headstand_holds_its_crown_on_one_spot_with_the_legs_straight_up(sk):
+    """While the crown is down (f10-42) it does not move; in the hold the hips are over
+    the head, the feet over the hips, and the weight over the tripod of crown and hands."""
+    c = load_clip(BUILT_DIR / "freeze.headstand.npz")
+    pos = forward_kinematics(sk, c.rotations, c.root_translation)[0]
+    crown, hips, head, foot = (sk.index(j) for j in ("crown", "spine_1_base", "head", "foot_l"))
+    assert np.ptp(pos[10:43, crown], axis=0).max() <= 0.005
+    assert (pos[10:43, crown, 1] - sk.radius[crown] <= 0.01).all()
+    p = pos[26]
+    assert p[foot, 1] > p[hips, 1] + 0.7 > p[head, 1] + 1.2
+    w = sk.radius ** 3
+    com = (p * w[:, None]).sum(0) / w.sum()
+    base = p[[crown, sk.index("palm_l"), sk.index("palm_r")]].mean(0)
+    assert np.linalg.norm((com - base)[[0, 2]]) <= 0.05
 
 
 def test_the_air_chair_is_held_high_on_one_hand_over_its_centre_of_mass(sk):
@@ -180,6 +197,8 @@ def _bake_clean(library, text):
     ("0:00 windmill\n0:02 backspin for 2s\n0:05 windmill\n",
      ("backspin", "windmill.to.backspin", "backspin.to.windmill")),
     ("0:00 footwork.sixstep\n0:02 freeze.baby hold 1s\n0:05 footwork.sixstep\n", ("freeze.baby",)),
+    ("0:00 footwork.sixstep\n0:02 freeze.headstand hold 1s\n0:06 footwork.sixstep\n",
+     ("freeze.headstand",)),
     ("0:00 footwork.sixstep\n0:02 handspin.1990 for 2s\n0:06 footwork.sixstep\n",
      ("handspin.1990", "footwork.to.1990", "1990.to.footwork")),
     ("0:00 footwork.sixstep\n0:02 handspin for 1s\n", ("handspin.1990",)),   # the group name
