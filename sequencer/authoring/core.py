@@ -169,6 +169,34 @@ def _keyed_goals(spec, skel, samp, rot, root_t, n, frames, period, spin, pivot, 
     return goals
 
 
+def cycle_translation(spin_rad: float, pivot, travel=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The per-cycle floor translation of a keyed loop (the Clip's ``cycle_translation``:
+    frame F is frame 0 turned by the cycle yaw about the origin, then moved by this).
+
+    The body is spun by ``spin_rad`` about the vertical through ``pivot`` ([x, z]) and
+    travels ``travel`` (body space, before the spin) a cycle, so its root at frame F is
+    R (t0 + travel - c) + c, which is R t0 + ct with ct = R (travel - c) + c: zero for whole
+    turns about any pivot, or any spin about the origin; otherwise the shift that keeps the
+    pivot still. Rounding noise below 1e-12 m is cleared so whole turns stay exactly 0."""
+    c = np.array([float(pivot[0]), 0.0, float(pivot[1])])
+    ct = Q.rotate(Q.yaw_quat(float(spin_rad)), np.asarray(travel, float) - c) + c
+    ct[1] = 0.0
+    ct[np.abs(ct) < 1e-12] = 0.0
+    return ct
+
+
+def _body_travel(spec: dict, where: str) -> np.ndarray:
+    """A loop's travel a cycle in body space: its ``[cycle] root`` winding (none when an
+    ``anchor`` holds a joint at a point, which takes the winding out again)."""
+    v = spec.get("cycle", {}).get("root")
+    if v is None or "anchor" in spec:
+        return np.zeros(3)
+    d = key_vector(v, 3, f"{where}: cycle root")
+    if abs(d[1]) > 1e-9:
+        raise AssetError(f"{where}: a loop's [cycle] root cannot climb (its y must be 0)")
+    return d
+
+
 def build_keyed(name: str, spec: dict, skel, where: str) -> Clip:
     """A clip from a key file's dict (see assets/clips/keys/README.md)."""
     kind = spec.get("kind", "loop")
@@ -248,15 +276,16 @@ def build_keyed(name: str, spec: dict, skel, where: str) -> Clip:
         rot[:, 0] = Q.multiply(sq, rot[:, 0])
         root_t = Q.rotate(sq, root_t - c) + c
     cyc_yaw = float(spec.get("spin_deg", 0.0)) if loop else 0.0
+    cyc_t = cycle_translation(spin, pivot, _body_travel(spec, where)) if loop else np.zeros(3)
     from sequencer.authoring.cleanup import settle_contacts
     rot = settle_contacts(skel, rot, root_t, loop=loop, fps=fps,   # near-floor hands and feet
                           keep_down=_expected_contacts(name))       # stay put
     pos, _ = forward_kinematics(skel, rot, root_t)
-    nf = next_first_pose(skel, rot, root_t, cyc_yaw, np.zeros(3)) if loop else None
+    nf = next_first_pose(skel, rot, root_t, cyc_yaw, cyc_t) if loop else None
     contacts = detect_contacts(skel, pos, nf)
     return Clip(name=name, rotations=Q.normalize(rot).astype(np.float32),
                 root_translation=root_t.astype(np.float32), fps=fps, loop=loop,
-                cycle_yaw_deg=cyc_yaw, contacts=contacts,
+                cycle_yaw_deg=cyc_yaw, cycle_translation=cyc_t, contacts=contacts,
                 exit_frames=tuple(spec.get("exit_frames", [0] if loop else [frames])),
                 entry_frame=int(spec.get("entry_frame", 0)))
 
