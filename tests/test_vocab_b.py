@@ -26,7 +26,7 @@ BRIDGES = ("windmill.to.backspin", "backspin.to.windmill", "footwork.to.turtle",
            "footwork.to.1990", "1990.to.footwork")
 #: bridges that still skate (the back slides between two pivots); held by the ratchet in
 #: tests/test_lint.py, not here
-SKATING_BRIDGES = {"windmill.to.backspin", "backspin.to.windmill", "turtle.to.footwork"}
+SKATING_BRIDGES = {"windmill.to.backspin", "backspin.to.windmill"}
 OTHERS = ("windmill", "footwork.sixstep", "freeze.chair", "toprock", "footwork.to.freeze",
           "freeze.to.footwork", "getup")
 
