@@ -17,6 +17,8 @@ from sequencer.core.kinematics import forward_kinematics
 from sequencer.core.skeleton import load_skeleton
 from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
 
+from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
+
 #: state -> its clip, and what the state needs around it to lint (the bridges' other ends)
 STATES = ("backspin", "turtle", "handspin.1990", "freeze.baby", "freeze.headstand", "freeze.airchair")
 LOOPS = ("backspin", "turtle", "handspin.1990")
@@ -76,9 +78,13 @@ def test_each_move_can_be_entered_and_left(library):
 
 @pytest.mark.parametrize("name", STATES + BRIDGES)
 def test_the_committed_clip_is_what_its_key_file_builds(name, sk, library, tmp_path):
+    """Rebuilt from its key file it matches the committed clip (within build_compare's
+    tolerance: builds differ in the last bit across CPUs), and two builds are the same bytes."""
     clip = build_all(library, sk, only={name})[name]
-    write_clip(clip, tmp_path / f"{name}.npz")
-    assert (tmp_path / f"{name}.npz").read_bytes() == (BUILT_DIR / f"{name}.npz").read_bytes()
+    assert_same_clip(clip, load_clip(BUILT_DIR / f"{name}.npz"), name)
+    write_clip(clip, tmp_path / "a.npz")
+    write_clip(build_all(library, sk, only={name})[name], tmp_path / "b.npz")
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
 
 
 # ----------------------------------------------------------------------------- the linter
