@@ -22,7 +22,8 @@ STATES = ONE_SHOTS + LOOPS
 BRIDGES = ("toprock.to.kneedrop", "kneedrop.to.footwork", "footwork.to.standup",
            "standup.to.toprock", "windmill.to.kipup", "kipup.to.toprock", "sixstep.to.cc",
            "cc.to.sixstep", "toprock.to.suicide", "suicide.to.kipup", "footwork.to.toprock",
-           "tick.to.footwork", "footwork.to.tick", "suicide.to.windmill")
+           "tick.to.footwork", "footwork.to.tick", "suicide.to.windmill",
+           "footwork.to.flare")
 OTHERS = ("toprock", "footwork.sixstep", "windmill", "headspin.tick")
 
 
