@@ -130,8 +130,10 @@ def test_the_moves_touch_the_floor_as_they_should(sk):
     ("0:00 windmill\n0:02 kipup\n0:04 toprock\n", ("windmill.to.kipup", "kipup", "kipup.to.toprock")),
     ("0:00 footwork.sixstep\n0:02 footwork.cc for 2s\n0:05 footwork.sixstep\n",
      ("sixstep.to.cc", "footwork.cc", "cc.to.sixstep")),
-    ("0:00 toprock\n0:02 suicide hold 1s\n0:05 toprock\n",
-     ("toprock.to.suicide", "suicide", "suicide.to.kipup", "kipup")),
+    ("0:00 toprock\n0:02 suicide hold 1s\n0:05 windmill\n",
+     ("toprock.to.suicide", "suicide", "suicide.to.windmill")),
+    ("0:00 toprock\n0:02 suicide hold 1s\n0:05 kipup\n0:07 toprock\n",
+     ("toprock.to.suicide", "suicide", "suicide.to.kipup", "kipup", "kipup.to.toprock")),
 ])
 def test_a_score_asking_for_the_move_by_name_bakes_clean(library, text, wants):
     from sequencer.api import bake, parse_score, resolve
