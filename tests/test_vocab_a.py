@@ -1,4 +1,4 @@
-"""Issue 21, vocabulary A: the knee drop, the stand-up, the kip-up, CCs and the suicide
+"""Issue 21, vocabulary A: the knee drop, the coin drop, the stand-up, the kip-up, CCs and the suicide
 (H5), and the route shortcuts footwork.to.toprock and tick.to.footwork. Each move is a
 state of the built-in library (go-downs and stand-ups are one-shots a score can ask for by
 name), built from its key file, lint clean, reachable, and requestable by name in a score
@@ -15,7 +15,7 @@ from sequencer.core.clip import load_clip
 from sequencer.core.skeleton import load_skeleton
 from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
 
-ONE_SHOTS = ("kneedrop", "standup", "kipup", "suicide")
+ONE_SHOTS = ("kneedrop", "coindrop", "standup", "kipup", "suicide")
 LOOPS = ("footwork.cc",)
 STATES = ONE_SHOTS + LOOPS
 #: state -> (its way in, its way out): bridges of my own authoring
@@ -64,7 +64,11 @@ def test_each_move_is_reachable_and_has_its_ways_in_and_out(library):
             ("footwork.sixstep", "standup"), ("standup", "toprock"),
             ("windmill", "kipup"), ("kipup", "toprock"),
             ("footwork.sixstep", "footwork.cc"), ("footwork.cc", "footwork.sixstep"),
-            ("toprock", "suicide"), ("suicide", "kipup")} <= edges
+            ("toprock", "suicide"), ("suicide", "kipup"),
+            ("toprock", "coindrop"), ("coindrop", "footwork.sixstep")} <= edges
+    # the coin drop is built on toprock's and footwork's own poses: its edges are direct
+    assert library.bridge("toprock", "coindrop").is_direct
+    assert library.bridge("coindrop", "footwork.sixstep").is_direct
     from sequencer.fsm.graph import Graph
     from sequencer.fsm.route import route_after_leaving
     graph = Graph(library)
@@ -125,6 +129,7 @@ def test_the_moves_touch_the_floor_as_they_should(sk):
 @pytest.mark.parametrize("text, wants", [
     ("0:00 toprock\n0:02 kneedrop\n0:04 footwork.sixstep\n",
      ("toprock.to.kneedrop", "kneedrop", "kneedrop.to.footwork")),
+    ("0:00 toprock\n0:02 coindrop\n0:04 footwork.sixstep\n", ("coindrop",)),
     ("0:00 footwork.sixstep\n0:02 standup\n0:04 toprock\n",
      ("footwork.to.standup", "standup", "standup.to.toprock")),
     ("0:00 windmill\n0:02 kipup\n0:04 toprock\n", ("windmill.to.kipup", "kipup", "kipup.to.toprock")),
