@@ -1,5 +1,4 @@
-"""Issue 15, item 4: the re-authored flare and toprock read as the real moves (the swipe
-is not re-authored yet: docs/moves/README.md).
+"""Issue 15, item 4: the re-authored flare, toprock and swipe read as the real moves.
 Each test measures a defining feature of the move on its built clip (world joint
 positions, metres, Y up), so a regression in the keys fails here and not only on screen.
 The linter (tests/test_library_clips.py) separately holds them to the speed,
@@ -31,7 +30,7 @@ def lib():
 def clips(lib):
     """The built clips measured here (only these: the tests do not need the rest of
     the library built)."""
-    return {n: load_clip(Path(lib.clip_dir) / f"{n}.npz") for n in ("flare", "toprock")}
+    return {n: load_clip(Path(lib.clip_dir) / f"{n}.npz") for n in ("flare", "toprock", "swipe")}
 
 
 def _posed(clip, skel):
@@ -155,3 +154,48 @@ def test_toprock_knees_bend_forwards(clips, skel):
         mid = 0.5 * (hip + ankle)
         assert np.all(knee[:, 2] - mid[:, 2] >= 0.02), \
             f"{side} knee behind its leg's line by {-(knee[:, 2] - mid[:, 2]).min():.2f} m"
+
+
+# ------------------------------------------------------------------ swipe
+def _torso_from_up_deg(skel, pos):
+    """(F,) degrees between world up and the torso (hips to neck): 0 upright, 90 lying
+    (the crab, belly up), 180 upside down."""
+    return _angle_deg(_j(skel, pos, "neck") - pos[:, 0], np.array([0.0, 1.0, 0.0]))
+
+
+def _surface(skel, pos, name):
+    return _j(skel, pos, name)[:, 1] - skel.radius[skel.index(name)]
+
+
+def test_swipe_torso_nearly_inverted_at_the_top(clips, skel):
+    pos = _posed(clips["swipe"], skel)
+    tilt = _torso_from_up_deg(skel, pos)
+    assert tilt.max() >= 165.0, f"the torso turns over only {tilt.max():.0f} deg from up"
+    # ... and it really goes round: from the crab (lying, belly up) to upside down
+    assert tilt.min() <= 100.0, f"the crab is never lying back ({tilt.min():.0f} deg)"
+
+
+def test_swipe_legs_whip_high_over_the_hips(clips, skel):
+    pos = _posed(clips["swipe"], skel)
+    hips = 0.5 * (_j(skel, pos, "pelvis_l") + _j(skel, pos, "pelvis_r"))[:, 1]
+    lower_foot = np.minimum(_j(skel, pos, "foot_l")[:, 1], _j(skel, pos, "foot_r")[:, 1])
+    over = lower_foot - hips
+    assert over.max() >= 0.12, f"both feet are at most {over.max():.2f} m over the hips"
+    high = np.maximum(_j(skel, pos, "foot_l")[:, 1], _j(skel, pos, "foot_r")[:, 1])
+    assert high.max() >= 1.0, f"the feet reach only {high.max():.2f} m off the floor"
+    # the feet are over the hips while the torso is upside down, not in some other pose
+    top = int(np.argmax(over))
+    assert _torso_from_up_deg(skel, pos)[top] >= 150.0
+
+
+def test_swipe_top_is_on_both_hands_and_lands_on_the_feet(clips, skel):
+    pos = _posed(clips["swipe"], skel)
+    tilt = _torso_from_up_deg(skel, pos)
+    top = tilt >= 160.0
+    assert top.any()
+    for side in "lr":
+        s = _surface(skel, pos, f"palm_{side}")[top]
+        assert s.max() <= 0.02, f"palm_{side} is {s.max():.3f} m off the floor at the top"
+    feet = np.maximum(_surface(skel, pos, "foot_l"), _surface(skel, pos, "foot_r")) <= 0.02
+    assert feet.sum() >= 8, f"both feet are down on only {feet.sum()} frames"
+    assert np.all(tilt[feet] <= 125.0), "the feet are down only when the body is not over"
