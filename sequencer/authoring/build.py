@@ -41,6 +41,8 @@ def expected_lengths(library) -> dict[str, tuple[str, int, float, list]]:
     for b in library.bridges:
         if b.clip:
             out[b.clip] = ("bridge", b.frames, b.fps, [b.frames])
+    for layer in getattr(library, "layers", {}).values():   # [[layer]]: looped upper-body clips
+        out[layer.clip] = ("loop", layer.frames, layer.fps, [0])
     return out
 
 

@@ -26,6 +26,8 @@ Manifest rules (each gives an AssetError naming the file and what is wrong):
  8. Types: names, clips, kinds, groups and bridge ends are text; numbers are finite
     numbers (not text, not booleans); every ``[[state]]``/``[[bridge]]`` is a table. An
     error in a user manifest (``extra``) names the user's file, not the built-in one.
+ 9. ``[[layer]]`` (upper-body clips blended over a move) and ``[look]`` (how ``look at``
+    turns the head): their rules are in sequencer/library/layers.py.
 """
 from __future__ import annotations
 
@@ -38,6 +40,7 @@ from typing import Mapping
 from sequencer.core.errors import AssetError, did_you_mean
 from sequencer.core.skeleton import ASSETS_DIR
 from sequencer.core.files import read_toml
+from sequencer.library.layers import LOOK_DEFAULTS, Layer, LookSetup, load_layers, load_look
 
 __all__ = ["State", "Group", "Bridge", "FatigueLimit", "OverspeedLimit", "SkillScaling",
            "MoveLibrary", "load_library", "DEFAULT_LIBRARY_PATH"]
@@ -173,6 +176,8 @@ class MoveLibrary:
     path: Path | None = None
     clip_dir: Path | None = None
     user_clip_dirs: tuple[Path, ...] = ()
+    layers: Mapping[str, "Layer"] = field(default_factory=dict)   # [[layer]] (library/layers.py)
+    look: "LookSetup" = field(default_factory=lambda: LOOK_DEFAULTS)  # [look]
 
     # -- names -------------------------------------------------------------------
     @property
@@ -241,6 +246,7 @@ class MoveLibrary:
         if self.clip_dir is None:
             raise AssetError("library has no clip directory")
         names = {s.clip for s in self.states.values()} | {b.clip for b in self.bridges if b.clip}
+        names |= {layer.clip for layer in self.layers.values()}
         dirs = list(self.user_clip_dirs) + [self.clip_dir]
         out = {}
         for n in sorted(names):
@@ -323,13 +329,13 @@ def load_library(path: str | Path = DEFAULT_LIBRARY_PATH, clip_dir: str | Path |
     """
     path = Path(path)
     data = _read_toml(path)
-    for key in ("state", "group", "bridge"):
+    for key in ("state", "group", "bridge", "layer"):
         _tables(data, key, path)
     for e in extra or ():
         e = Path(e)
         ed = _read_toml(e)
         _check_user_header(ed, e)
-        for key in ("state", "group", "bridge"):
+        for key in ("state", "group", "bridge", "layer"):
             rows = [{**row, _SOURCE: e} for row in _tables(ed, key, e)]
             data.setdefault(key, []).extend(rows)
     lib = data.get("library", {})
@@ -355,7 +361,10 @@ def load_library(path: str | Path = DEFAULT_LIBRARY_PATH, clip_dir: str | Path |
     user_dirs = tuple(Path(e).parent / "clips" / "built" for e in extra or ())
     return MoveLibrary(fps=fps, entry=entry, states=states, groups=groups, bridges=bridges,
                        fatigue=fatigue, overspeed=overspeed, skill=skill, path=path, clip_dir=cdir,
-                       user_clip_dirs=user_dirs)
+                       user_clip_dirs=user_dirs,
+                       layers=load_layers(data.get("layer", []), path, fps, set(states) | set(groups),
+                                          _where),
+                       look=load_look(data.get("look"), path))
 
 
 def _load_states(data: dict, path: Path, fps: int) -> dict[str, State]:
