@@ -33,7 +33,8 @@ def score_for(path, library: MoveLibrary):
     """Parse a score with the library's names (for suggestions and group defaults)."""
     from sequencer.score import load_score
     return load_score(path, library.requestable_names, library.group_defaults,
-                      one_shots=library.one_shots, max_speeds=library.max_speeds)
+                      one_shots=library.one_shots, max_speeds=library.max_speeds,
+                      layer_names=list(library.layers))
 
 
 def plan_for(score, library: MoveLibrary, react: bool = False):
@@ -69,6 +70,10 @@ def with_bake_checks(plan, library: MoveLibrary, figures: dict | None = None):
     from sequencer.checks.timeline import check_timeline, timeline_figures
     from sequencer.core.plan import PlanWarning
     tl = timeline_for_plan(plan, library)
+    if plan.layers or plan.looks:      # what the bake did with them (bake/overlays.py)
+        from sequencer.bake.overlays import held_off_warnings
+        plan = replace(plan, layers=tl.plan.layers, looks=tl.plan.looks,
+                       warnings=tuple(plan.warnings) + held_off_warnings(tl.plan))
     exempt = timeline_exemptions(plan, library)
     issues = check_timeline(tl, exempt=exempt)
     if figures is not None:

@@ -27,6 +27,10 @@ Frame k of the timeline shows time k / fps. Every segment covers the plan's fram
    jolt the body more than it was (a larger one-frame acceleration around it) or make it
    faster (its ease-out catching the clip up: a larger one-frame step).
 
+5. Layers and looks (bake/overlays.py): the plan's ``layers`` (upper-body clips weighted
+   per joint) and ``looks`` (the head and neck turned to a target) over the result, held
+   off every planted contact; the timeline's plan records where they were held off.
+
 Then forward kinematics over the whole timeline, and the checks (sequencer.checks.timeline).
 """
 from __future__ import annotations
@@ -45,6 +49,7 @@ from sequencer.core.floor import lift_above_floor
 from sequencer.core.kinematics import align_on_floor, apply_floor_transform, chain_world, forward_kinematics, heading_joint
 from sequencer.core.kinematics import world_arrays
 from sequencer.core.plan import Plan, Segment
+from sequencer.bake.overlays import apply_overlays
 from sequencer.core.timeline import Timeline
 
 __all__ = ["bake", "rate_profile", "segment_clip_frames", "shown_clip_frames", "pin_shared_contacts",
@@ -161,6 +166,7 @@ def bake(plan: Plan, clips: Mapping[str, Any], skeleton) -> Timeline:
     for a in range(0, total, BAKE_BLOCK_FRAMES):          # unit quaternions, in place
         rot[a:a + BAKE_BLOCK_FRAMES] = Q.normalize(rot[a:a + BAKE_BLOCK_FRAMES])
     rot = pin_shared_contacts(skeleton, rot, root, seg_idx, copy=False)
+    rot, plan = apply_overlays(plan, clips, skeleton, rot, root)   # 5. layers and looks
     pos = np.empty((total, J, 3), dtype=np.float32)
     for a in range(0, total, BAKE_BLOCK_FRAMES):          # float64 within a block
         b = min(total, a + BAKE_BLOCK_FRAMES)

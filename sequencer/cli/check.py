@@ -33,10 +33,33 @@ def _table(plan, score_warnings) -> None:
                   s.clip, s.kind, cause, s.reason)
     out.print(t)
     _music(out, plan)
+    _overlays(out, plan)
     ws = list(score_warnings) + list(plan.warnings)
     for w in ws:
         where = f"line {w.line}: " if getattr(w, "line", None) is not None else ""
         out.print(f"[yellow]warning[/yellow]: {where}{escape(printable(w.message))}", highlight=False)
+
+
+def _overlays(out, plan) -> None:
+    """The layers and looks over the moves (sequencer.fsm.overlays): frames, eases, and
+    where planted contacts held them off (after the bake)."""
+    fps = float(plan.fps)
+    for kind, rows in (("layer", plan.layers), ("look", plan.looks)):
+        for r in rows:
+            name = r["layer"] if kind == "layer" else "at " + r["target"]
+            a, b = r["start_frame"], r["end_frame"]
+            extra = ""
+            if kind == "layer":
+                extra = "; weights " + ", ".join(f"{g} {w:g}" for g, w in r["weights"].items())
+            held = r.get("held_off")
+            if held is not None:
+                extra += ("; held off " + ", ".join(f"{h['effector']} {h['frames']} frames"
+                                                    for h in held)) if held else "; never held off"
+            if "clamped_frames" in r:
+                extra += f"; {r['clamped_frames']} frames at the neck limits"
+            out.print(f"{kind}: {escape(printable(name))} (line {r['line']}) frames {a}-{b - 1} "
+                      f"({a / fps:.2f}-{b / fps:.2f} s), ease {r['ease_in_frames']}/"
+                      f"{r['ease_out_frames']} frames{escape(extra)}", highlight=False)
 
 
 def _music(out, plan) -> None:

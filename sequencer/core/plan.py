@@ -136,6 +136,9 @@ class Plan:
                grid), or None; the renderers mux the track and the HUD counts bars from it
     accents  : one dict per accent of an ``on beat`` request (sequencer.fsm.beats): request,
                line, state, accent_s, beat_s, error_s, error_frames
+    layers   : one dict per layer blended over the moves (sequencer.fsm.overlays; keys in
+               docs/fsm.md), in score order; the baker adds ``held_off`` (bake/overlays.py)
+    looks    : one dict per ``look at`` (the same way)
     """
     fps: int
     frames: int
@@ -149,6 +152,8 @@ class Plan:
     title: str | None = None
     music: dict | None = None
     accents: tuple[dict, ...] = ()
+    layers: tuple[dict, ...] = ()
+    looks: tuple[dict, ...] = ()
 
     def to_json(self) -> dict:
         # music and accents only when there are some: a plan without music is the same
@@ -158,6 +163,10 @@ class Plan:
             extra["music"] = dict(self.music)
         if self.accents:
             extra["accents"] = [dict(a) for a in self.accents]
+        if self.layers:
+            extra["layers"] = [dict(x) for x in self.layers]
+        if self.looks:
+            extra["looks"] = [dict(x) for x in self.looks]
         from sequencer.core.rate import fps_to_json
         if "fps_rational" in fps_to_json(self.fps):  # an NTSC rate: exactly, beside "fps"
             extra["fps_rational"] = fps_to_json(self.fps)["fps_rational"]
@@ -198,7 +207,8 @@ class Plan:
                    tuple(PlanWarning(w["message"], w.get("line")) for w in d.get("warnings", [])),
                    tuple(d.get("fatigue", [])), tuple(d.get("trace", [])),
                    str(d.get("mode", "arrive")), float(d.get("skill", 1.0)), d.get("title"),
-                   d.get("music"), tuple(d.get("accents", ())))
+                   d.get("music"), tuple(d.get("accents", ())),
+                   tuple(d.get("layers", ())), tuple(d.get("looks", ())))
 
 
 def save_plan(plan: Plan, path: str | Path) -> None:

@@ -48,7 +48,9 @@ def resolve(score: Score, library: MoveLibrary, *, react: bool = False) -> Plan:
                                        "grid": grid.to_json()}
     else:
         music = score.music_json()
-    return plan if music is None else replace(plan, music=music)
+    plan = plan if music is None else replace(plan, music=music)
+    from sequencer.fsm.overlays import attach_overlays   # layers and looks (with, layer, look)
+    return attach_overlays(score, library, plan)
 
 
 class _Collected:

@@ -44,7 +44,7 @@ SKILL_MAX = 2.0
 TEMPO_RANGE_BPM = (20.0, 400.0)
 BEATS_PER_BAR = 4
 DIRECTIVES = ("title", "fps", "tempo", "skill", "end", "music", "sync")
-OPTIONS = ("x", "for", "hold", "speed", "on")
+OPTIONS = ("x", "for", "hold", "speed", "on", "with")
 
 # Fallback vocabulary, used only when the caller passes none. The real names come from
 # the move library; ``drop`` is a bridge and cannot be requested.

@@ -117,6 +117,7 @@ class Score:
     tempo_offset: float = 0.0
     sync_beats: bool = False
     grid: BeatGrid | None = None
+    overlays: tuple = ()   # layers and looks (sequencer.score.overlays.Overlay), file order
 
     @property
     def end_frame(self) -> int | None:
@@ -139,6 +140,8 @@ class Score:
             and not self.tempo_offset else {"music": {**(self.music_json() or {}),
                                                       "tempo_offset": self.tempo_offset,
                                                       "sync_beats": self.sync_beats}}
+        if self.overlays:
+            music["overlays"] = [o.to_json() for o in self.overlays]
         return {**music,
             "format": JSON_FORMAT, "path": self.path, "title": self.title,
             **fps_to_json(self.fps), "tempo_bpm": self.tempo_bpm, "skill": self.skill,
@@ -162,10 +165,16 @@ class Score:
                 requests=tuple(Request.from_json(r) for r in d["requests"]),
                 warnings=tuple(_diagnostic_from_json(w) for w in d.get("warnings", ())),
                 **_music_from_json(d.get("music")),
+                overlays=_overlays_from_json(d.get("overlays", ())),
             )
         except (KeyError, TypeError, ValueError, AttributeError, AssetError) as e:
             detail = f"missing key {e}" if isinstance(e, KeyError) else str(e)
             raise ScoreError(f"malformed score JSON: {detail}") from None
+
+
+def _overlays_from_json(rows) -> tuple:
+    from sequencer.score.overlays import Overlay
+    return tuple(Overlay.from_json(r) for r in rows)
 
 
 def _music_from_json(m: Mapping[str, Any] | None) -> dict:

@@ -69,8 +69,9 @@ class _Directive:
 class _Parser:
     def __init__(self, text: str, path: str, move_names: Collection[str],
                  group_defaults: Mapping[str, str], one_shots: Collection[str],
-                 max_speeds: Mapping[str, float]):
+                 max_speeds: Mapping[str, float], layer_names: Collection[str] | None = None):
         self.path = path
+        self.layer_names = layer_names
         self.lines = LINE_BREAK_RE.split(text)
         self.report = Report(path, self.lines)
         self.move_names = frozenset(move_names)
@@ -93,6 +94,7 @@ class _Parser:
         self.sync_beats = False
         self.grid = None
         self.requests: list[Request] = []
+        self.overlays: list = []   # layers and looks (sequencer.score.overlays)
         self.bad_starts = 0  # lines that are neither a directive nor a request
 
     # -- top level --
@@ -115,7 +117,7 @@ class _Parser:
                      warnings=tuple(diagnostics), music_path=self.music_path,
                      music_offset=self.music_offset, tempo_auto=self.tempo_auto,
                      tempo_offset=self.tempo_offset, sync_beats=self.sync_beats,
-                     grid=self.grid)
+                     grid=self.grid, overlays=tuple(self.overlays))
 
     def _parse(self) -> None:
         directives: list[_Directive] = []
@@ -139,8 +141,9 @@ class _Parser:
             return
         reader = RequestReader(self.report, self.times, self.lines, self.fps, self.move_names,
                                self.groups, self.one_shots, self.max_speeds, self.end_s,
-                               self.end_line)
+                               self.end_line, self.layer_names)
         self.requests = reader.requests
+        self.overlays = reader.overlays
         prev: tuple[float, int] | None = None  # (time, line) of the last known request
         prev_unknown = False
         for count, (lineno, tokens) in enumerate(request_lines):
@@ -148,7 +151,8 @@ class _Parser:
                 self.report.error(lineno, tokens[0].col, len(tokens[0].text),
                                   f"too many requests: a score holds at most {MAX_REQUESTS}")
                 return
-            time_s = reader.read(count, lineno, tokens, prev, prev_unknown)
+            # a 'layer' or 'look' line is not a request: requests are numbered on their own
+            time_s = reader.read(len(reader.requests), lineno, tokens, prev, prev_unknown)
             prev_unknown = time_s is None
             if time_s is not None:
                 prev = (time_s, lineno)
@@ -419,7 +423,8 @@ class _Parser:
 def parse_score(text: str, path: str = "<score>", move_names: Collection[str] | None = None,
                 group_defaults: Mapping[str, str] | None = None, *,
                 one_shots: Collection[str] | None = None,
-                max_speeds: Mapping[str, float] | None = None) -> Score:
+                max_speeds: Mapping[str, float] | None = None,
+                layer_names: Collection[str] | None = None) -> Score:
     """Parse score text into a Score.
 
     text           : the score; a leading BOM is dropped; LF, CRLF and CR line ends
@@ -429,6 +434,8 @@ def parse_score(text: str, path: str = "<score>", move_names: Collection[str] | 
     one_shots      : states that are one-shots, not loops (default BUILTIN_ONE_SHOTS);
                      'hold' on any other state is a warning
     max_speeds     : state -> highest speed; a higher 'speed' is a warning (default: none)
+    layer_names    : the library's layers, for 'with LAYER' and 'layer' lines (default
+                     sequencer.score.overlays.BUILTIN_LAYERS)
 
     Returns a Score whose ``warnings`` hold every warning. Raises ScoreError (or
     ScoreSyntaxError / UnknownMoveError when every error is of that kind) carrying
@@ -445,14 +452,15 @@ def parse_score(text: str, path: str = "<score>", move_names: Collection[str] | 
         BUILTIN_MOVES if move_names is None else move_names,
         BUILTIN_GROUP_DEFAULTS if group_defaults is None else group_defaults,
         BUILTIN_ONE_SHOTS if one_shots is None else one_shots,
-        {} if max_speeds is None else max_speeds)
+        {} if max_speeds is None else max_speeds, layer_names)
     return parser.run()
 
 
 def load_score(path: str | PathLike, library_names: Collection[str] | None = None,
                group_defaults: Mapping[str, str] | None = None, *,
                one_shots: Collection[str] | None = None,
-               max_speeds: Mapping[str, float] | None = None) -> Score:
+               max_speeds: Mapping[str, float] | None = None,
+               layer_names: Collection[str] | None = None) -> Score:
     """Read a score file (UTF-8, optional BOM) and parse it; see ``parse_score``.
 
     Bytes that are not UTF-8 are errors with a line and column (the first
@@ -472,7 +480,7 @@ def load_score(path: str | PathLike, library_names: Collection[str] | None = Non
         raise ScoreError(f"{shown}: {msg}", [Diagnostic(shown, None, None, msg)])
     text = _decode(data, shown)
     return parse_score(text, shown, library_names, group_defaults,
-                       one_shots=one_shots, max_speeds=max_speeds)
+                       one_shots=one_shots, max_speeds=max_speeds, layer_names=layer_names)
 
 
 def _decode(data: bytes, path: str) -> str:

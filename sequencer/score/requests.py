@@ -36,7 +36,7 @@ class RequestReader:
     def __init__(self, report: Report, times: TimeReader, lines: list[str], fps: int,
                  move_names: Collection[str], group_defaults: Mapping[str, str],
                  one_shots: Collection[str], max_speeds: Mapping[str, float],
-                 end_s: float | None, end_line: int | None):
+                 end_s: float | None, end_line: int | None, layer_names=None):
         self.report = report
         self.times = times
         self.lines = lines
@@ -48,6 +48,10 @@ class RequestReader:
         self.end_s = end_s
         self.end_line = end_line
         self.requests: list[Request] = []
+        # layers and looks (sequencer.score.overlays): 'with LAYER', 'layer' and 'look' lines
+        from sequencer.score.overlays import BUILTIN_LAYERS
+        self.layer_names = frozenset(BUILTIN_LAYERS if layer_names is None else layer_names)
+        self.overlays: list = []
 
     def all_moves(self) -> list[str]:
         return sorted(self.move_names | set(self.groups))
@@ -81,6 +85,9 @@ class RequestReader:
                                   "the request has no move: write one after the time, "
                                   "e.g. '0:00 toprock'", "syntax")
             return time_s
+        from sequencer.score import overlays
+        if overlays.is_overlay_line(move_tok, self.move_names, self.groups):
+            return overlays.read_overlay_line(self, lineno, cur, move_tok, time, time_s, prev)
         state = self._state(lineno, move_tok)
         opts = self._options(lineno, cur)
 
@@ -104,6 +111,9 @@ class RequestReader:
                 line=lineno, col=tokens[0].col,
                 length=last.end - tokens[0].col, move_col=move_tok.col,
                 source_line=printable(self.lines[lineno - 1])))
+            if _opt(opts, "with") is not None:
+                from sequencer.score.overlays import with_overlay
+                self.overlays.append(with_overlay(self, lineno, index, _opt(opts, "with")))
         return time_s
 
     def _state(self, lineno: int, move_tok: Token) -> str | None:
@@ -225,6 +235,9 @@ class RequestReader:
 
     def _option_value(self, lineno: int, name: str, tok: Token, cur: Cursor) -> Any:
         report = self.report
+        if name == "with":
+            from sequencer.score.overlays import read_with
+            return read_with(self, lineno, tok, cur)
         if name == "on":
             arg = cur.next()
             if arg is None or arg.is_string or arg.value != "beat":

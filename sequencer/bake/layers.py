@@ -1,0 +1,87 @@
+"""One weighted layer over the baked moves: the prototype's "run with a wave".
+
+The layer's clip (a loop, from the library's ``[[layer]]``) plays from its first frame at
+the layer's ``start_frame``, at its own fps resampled to the score's. Every joint's local
+rotation is slerped from the move's towards the layer's by
+
+    weight[f, j] = ease[f] x joint weight[j] x hold[f, j]
+
+- the joint weight is the layer's data: its group's weight (``weights``: legs 0, spine
+  partly, arms 1, over core.blend.JOINT_GROUPS) or its own (``joints``); the hips (the
+  root) are never moved, so the floor path and the legs stay the move's bit for bit;
+- ease: a smoothstep in and out over the plan's ``ease_in_frames``/``ease_out_frames``;
+- hold: 0 above any joint that is on the floor in the move underneath (bake/overlays.py,
+  ``hold_off``; those planted contacts are recorded in the layer's ``held_off``), and
+  then, in a second pass, above any joint that the layered pose itself would put on or
+  through the floor (a swinging arm that would hit the ground is kept where the move has
+  it there: no new contact appears that could slide).
+
+The slerp is core.blend.blend_poses's (continuous along the frames).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sequencer.core import quat as Q
+from sequencer.core.blend import blend_poses
+from sequencer.core.errors import AssetError
+from sequencer.core.kinematics import world_arrays
+from sequencer.bake.overlays import ease_curve, hold_off, low_frames
+
+__all__ = ["apply_layer", "layer_weights"]
+
+
+def layer_weights(layer: dict, skeleton) -> np.ndarray:
+    """(J,) weights of a plan layer: a joint's own (``joints``), else its group's
+    (``weights``), else 0; the root always 0."""
+    from sequencer.core.blend import JOINT_GROUPS
+    own, groups = dict(layer.get("joints") or {}), dict(layer.get("weights") or {})
+    for name in own:
+        if name not in skeleton.names:
+            raise AssetError(f"layer {layer.get('layer')!r}: joints names {name!r}, which the "
+                             "skeleton does not have")
+    out = np.zeros(skeleton.num_joints)
+    for j, name in enumerate(skeleton.names):
+        if name in own:
+            out[j] = float(own[name])
+        else:
+            out[j] = next((float(groups[g]) for g, js in JOINT_GROUPS.items()
+                           if name in js and g in groups), 0.0)
+    out[skeleton.parents < 0] = 0.0
+    return np.clip(out, 0.0, 1.0)
+
+
+def apply_layer(layer: dict, clips, skeleton, rot: np.ndarray, root: np.ndarray,
+                fps: float) -> dict:
+    """Blend one plan layer into ``rot`` (F, J, 4), in place; returns the layer's dict with
+    ``held_off`` (the planted contacts that held it off, see bake/overlays.py)."""
+    a, b = int(layer["start_frame"]), int(layer["end_frame"])
+    clip = clips.get(layer["clip"])
+    if clip is None:
+        raise AssetError(f"layer {layer['layer']!r} uses clip {layer['clip']!r}, which the "
+                         "library does not have")
+    if clip.rotations.shape[1] != skeleton.num_joints:
+        raise AssetError(f"layer clip {layer['clip']!r} has {clip.rotations.shape[1]} joints; "
+                         f"the skeleton has {skeleton.num_joints}")
+    n = b - a
+    ease = int(layer.get("ease_in_frames", 0)), int(layer.get("ease_out_frames", 0))
+    ramp = max(3, max(ease))
+    lo, hi = max(0, a - ramp - 1), min(rot.shape[0], b + ramp + 1)   # contacts near it count
+    base = Q.normalize(np.asarray(rot[lo:hi], dtype=np.float64))
+    t = np.asarray(root[lo:hi], dtype=np.float64)
+    pos, _ = world_arrays(skeleton, base, t, rotations_out=False)
+    w = np.zeros((hi - lo, skeleton.num_joints))
+    w[a - lo:b - lo] = ease_curve(n, *ease)[:, None] * layer_weights(layer, skeleton)[None, :]
+    w, held = hold_off(skeleton, low_frames(skeleton, pos), w, ramp, lo)
+    layer_rot = np.repeat(base[:1], hi - lo, axis=0)
+    u = np.arange(n, dtype=np.float64) * clip.fps / fps
+    layer_rot[a - lo:b - lo] = clip.sample(u)[0]
+    out, _ = blend_poses(base, t, layer_rot, t, w)
+    new_pos, _ = world_arrays(skeleton, out, t, rotations_out=False)
+    fresh = low_frames(skeleton, new_pos) & ~low_frames(skeleton, pos)
+    if fresh.any():                      # the layer itself would touch the floor: not there
+        w, _ = hold_off(skeleton, fresh, w, ramp, lo, record=False)
+        out, _ = blend_poses(base, t, layer_rot, t, w)
+    moved = w > 0                        # joints with no weight keep their exact values
+    rot[lo:hi] = np.where(moved[..., None], out, rot[lo:hi])
+    return {**layer, "held_off": held}

@@ -1,0 +1,133 @@
+"""Bake step 5: layers and looks over the baked moves (the plan's ``layers`` and ``looks``,
+sequencer.fsm.overlays), after the moves, their blends and their pins, before the final
+forward kinematics.
+
+- Layers first, in score order (bake/layers.py), then looks (bake/look.py): a look turns
+  the head over whatever the layers left.
+- Each is eased in and out by a smoothstep (``ease_curve``) over the frames the plan gave.
+- **Planted contacts win** (``hold_off``): on every frame where a joint's body surface is
+  on the floor in the pose underneath (within the skating check's contact gap,
+  ``[contacts.skate]``), every joint above it in the skeleton (its ancestors: the ones
+  whose rotation moves it) keeps the move's rotation, eased back over the overlay's ease
+  frames around the contact. So a planted hand, foot or crown is exactly where the move
+  put it, and a layer never makes it slide. Where a contact the skating check watches
+  (``[skating] effectors``) stops a layer or look, the plan records it (``held_off``: the
+  effector, its frames, the joints) and ``sequence check`` warns at the overlay's line.
+
+Returns the rotations and the plan with those records (the timeline keeps that plan).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+
+from sequencer.core.contacts import contact_rule
+from sequencer.core.skeleton import ancestors
+
+__all__ = ["apply_overlays", "ease_curve", "hold_factor", "hold_off", "low_frames",
+           "held_off_warnings"]
+
+
+def apply_overlays(plan, clips, skeleton, rot: np.ndarray, root: np.ndarray):
+    """(rotations, plan): ``rot`` (F, J, 4) changed in place by the plan's layers and looks;
+    the plan with each one's ``held_off`` records. A plan with neither is returned as is."""
+    if not plan.layers and not plan.looks:
+        return rot, plan
+    from sequencer.bake.layers import apply_layer
+    from sequencer.bake.look import apply_look
+    fps = float(plan.fps)
+    layers = tuple(apply_layer(dict(x), clips, skeleton, rot, root, fps) for x in plan.layers)
+    looks = tuple(apply_look(dict(x), skeleton, rot, root, fps) for x in plan.looks)
+    return rot, replace(plan, layers=layers, looks=looks)
+
+
+def ease_curve(n: int, ease_in: int, ease_out: int) -> np.ndarray:
+    """(n,) weights: a smoothstep from 0 up to 1 over the first ``ease_in`` frames and back
+    down over the last ``ease_out`` (the first and last frames are not quite 0, so an
+    overlay of one frame still shows)."""
+    i = np.arange(n, dtype=np.float64)
+    up = np.clip((i + 1) / (ease_in + 1), 0, 1) if ease_in > 0 else np.ones(n)
+    down = np.clip((n - i) / (ease_out + 1), 0, 1) if ease_out > 0 else np.ones(n)
+    x = np.minimum(up, down)
+    return x * x * (3 - 2 * x)
+
+
+def hold_factor(touch: np.ndarray, ramp: int) -> np.ndarray:
+    """(n,) factors: 0 on touching frames, rising by a smoothstep to 1 at ``ramp`` + 1
+    frames away from the nearest one (1 everywhere when none touches)."""
+    touch = np.asarray(touch, bool)
+    n = len(touch)
+    if not touch.any():
+        return np.ones(n)
+    idx = np.flatnonzero(touch)
+    i = np.arange(n)
+    pos = np.searchsorted(idx, i)
+    left = np.abs(i - idx[np.clip(pos - 1, 0, len(idx) - 1)])
+    right = np.abs(idx[np.clip(pos, 0, len(idx) - 1)] - i)
+    dist = np.minimum(left, right).astype(np.float64)
+    x = np.clip(dist / (max(ramp, 0) + 1), 0, 1)
+    return x * x * (3 - 2 * x)
+
+
+def low_frames(skeleton, pos: np.ndarray) -> np.ndarray:
+    """(n, J) bool: each joint's body surface within the contact gap of the floor (the
+    skating check's ``[contacts.skate]`` gap; any single frame counts)."""
+    gap = contact_rule("skate").gap_m
+    return (np.asarray(pos)[..., 1] - skeleton.radius[None, :]) <= gap
+
+
+@lru_cache(maxsize=4)
+def _watched() -> frozenset:
+    """The effectors the skating check watches (``[skating]`` of assets/lint_bands.toml)."""
+    from sequencer.core.contacts import RULES_PATH
+    from sequencer.core.files import read_toml
+    return frozenset(read_toml(RULES_PATH, "band file").get("skating", {}).get("effectors", ()))
+
+
+def hold_off(skeleton, low: np.ndarray, weights: np.ndarray, ramp: int, first_frame: int,
+             record: bool = True) -> tuple[np.ndarray, list[dict]]:
+    """Weights (n, J) held off the ancestors of every low joint (module docstring), and the
+    records of the watched effectors that held an overlay off (frames are timeline frames:
+    ``first_frame`` is row 0). ``low``: (n, J) bool from ``low_frames``."""
+    w = np.array(weights, dtype=np.float64, copy=True)
+    records = []
+    watched = _watched() if record else frozenset()
+    for e in range(skeleton.num_joints):
+        touch = low[:, e]
+        if not touch.any():
+            continue
+        chain = ancestors(skeleton.parents, e)
+        before = w[:, chain].max(axis=1)
+        if not (before > 0).any():
+            continue
+        w[:, chain] *= hold_factor(touch, ramp)[:, None]
+        fought = touch & (before > 1e-9)
+        name = skeleton.names[e]
+        if name in watched and fought.any():
+            frames = np.flatnonzero(fought)
+            moved = [skeleton.names[j] for j in chain if (weights[:, j] > 0).any()]
+            records.append({"effector": name, "frames": int(len(frames)),
+                            "first_frame": int(first_frame + frames[0]),
+                            "last_frame": int(first_frame + frames[-1]),
+                            "joints": sorted(moved)})
+    return w, records
+
+
+def held_off_warnings(plan) -> tuple:
+    """One PlanWarning per planted contact that held a layer or look off (the baked plan's
+    ``held_off`` records), at the overlay's line, naming its column, the effector, the
+    frames and the joints kept on the move."""
+    from sequencer.core.plan import PlanWarning
+    out = []
+    for kind, rows in (("layer", plan.layers), ("look", plan.looks)):
+        for row in rows:
+            what = f"layer {row['layer']!r}" if kind == "layer" else f"look at {row['target']!r}"
+            for h in row.get("held_off", ()):
+                out.append(PlanWarning(
+                    f"col {row['col']}: {what} fights the planted {h['effector']} on frames "
+                    f"{h['first_frame']}-{h['last_frame']} ({h['frames']} frames): held off "
+                    f"{', '.join(h['joints'])} there, so the contact does not slide",
+                    row.get("line")))
+    return tuple(out)
