@@ -1,0 +1,262 @@
+"""Weighted layers (issue 21, "Layers and looks"): `with LAYER [for D]` and `layer NAME` lines
+are parsed, planned, baked per joint over the move, held off planted contacts, and exported."""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from sequencer.core.errors import AssetError, ScoreError, UnknownMoveError
+from sequencer.pipeline import library_for, plan_for, timeline_for_plan
+from sequencer.score import parse_score
+
+LIB = library_for()
+NAMES = dict(move_names=LIB.requestable_names, group_defaults=LIB.group_defaults,
+             one_shots=LIB.one_shots, max_speeds=LIB.max_speeds, layer_names=list(LIB.layers))
+
+STANDING = """title "hype"
+end 0:07
+0:00 toprock with arms.hype for 3s
+0:04 layer arms.wave for 2s
+"""
+FIGHT = """title "fight"
+end 0:12
+0:00 toprock
+0:03 footwork.sixstep for 3s with arms.hype
+0:07 freeze.chair hold 2s with arms.wave
+"""
+
+
+def parse(text):
+    return parse_score(text, "s.txt", **NAMES)
+
+
+def bake_both(text):
+    """(timeline with the overlays, the same score's timeline without them)."""
+    score = parse(text)
+    tl = timeline_for_plan(plan_for(score, LIB), LIB)
+    base = timeline_for_plan(plan_for(replace(score, overlays=()), LIB), LIB)
+    return tl, base
+
+
+@pytest.fixture(scope="module")
+def standing():
+    return bake_both(STANDING)
+
+
+@pytest.fixture(scope="module")
+def fight():
+    return bake_both(FIGHT)
+
+
+# ---------------------------------------------------------------- parsing
+def test_with_and_layer_lines_parse_into_overlays():
+    s = parse("0:00 toprock for 4s with arms.hype for 2s\n0:05 footwork with arms.wave\n"
+              "0:06 layer arms.flex\n")
+    assert [r.index for r in s.requests] == [0, 1]          # a layer line is not a request
+    assert s.requests[0].for_s == 4.0                        # 'for' before 'with': the move's
+    a, b, c = s.overlays
+    assert (a.kind, a.name, a.request, a.for_s, a.line, a.col) == ("layer", "arms.hype", 0, 2.0, 1, 26)
+    assert (b.request, b.for_s) == (1, None)
+    assert (c.name, c.request, c.time_s, c.frame) == ("arms.flex", None, 6.0, 180)
+    assert type(s).from_json(json.loads(json.dumps(s.to_json()))) == s
+
+
+def test_a_score_without_overlays_has_the_same_json_as_before():
+    assert "overlays" not in parse("0:00 toprock\n").to_json()
+
+
+@pytest.mark.parametrize("text, col, needle", [
+    ("0:00 toprock with arms.hyp\n", 19, "unknown layer 'arms.hyp' (did you mean 'arms.hype'?)"),
+    ("0:01 layer arms.wav for 2s\n", 12, "did you mean 'arms.wave'?"),
+    ("0:00 toprock with\n", 18, "needs a layer name"),
+    ("0:01 layer arms.wave speed 2\n", 22, "takes only 'for LENGTH'"),
+    ("0:00 toprock with arms.hype with arms.wave\n", 29, "given twice"),
+])
+def test_bad_layers_are_located_errors(text, col, needle):
+    with pytest.raises(ScoreError) as e:
+        parse(text)
+    d = e.value.diagnostics[0]
+    assert (d.line, d.col) == (1, col) and needle in d.message
+
+
+def sequence(*args):
+    """The real command line (its error printer and exit status), from this checkout."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    return subprocess.run([sys.executable, "-m", "sequencer.cli", *map(str, args)],
+                          capture_output=True, text=True, cwd=Path(__file__).parents[1])
+
+
+def test_unknown_layer_from_the_cli_is_file_line_col_exit_2(tmp_path):
+    p = tmp_path / "s.txt"
+    p.write_text("0:00 toprock\n0:02 footwork with arms.hyp\n")
+    r = sequence("check", p, "--no-bake")
+    assert r.returncode == 2
+    assert f"{p}:2:20: error: unknown layer 'arms.hyp' (did you mean 'arms.hype'?)" in r.stderr + r.stdout
+    assert "Traceback" not in r.stderr
+
+
+def test_a_layer_the_library_lacks_is_located_at_plan_time():
+    s = parse_score("0:00 toprock with arms.moon\n", "s.txt", LIB.requestable_names,
+                    LIB.group_defaults, layer_names=["arms.moon"])
+    with pytest.raises(UnknownMoveError) as e:
+        plan_for(s, LIB)
+    assert (e.value.diagnostics[0].line, e.value.diagnostics[0].col) == (1, 19)
+
+
+@pytest.mark.parametrize("row, needle", [
+    ({"weights": {"root": 0.5}}, "never moves the hips"),
+    ({"weights": {"tail": 1.0}}, "unknown joint group"),
+    ({"weights": {"arms": 1.5}}, "0..1"),
+    ({"frames": 1}, "frames"),
+])
+def test_bad_layer_tables_are_asset_errors(tmp_path, row, needle):
+    from sequencer.library.manifest import load_library
+    user = tmp_path / "library.toml"
+    fields = {"name": "arms.bad", "frames": 30, **row}
+    body = "\n".join(f"{k} = {json.dumps(v) if not isinstance(v, dict) else '{ ' + ', '.join(f'{a} = {b}' for a, b in v.items()) + ' }'}"
+                     for k, v in fields.items())
+    user.write_text(f"[library]\nfps = 30\n\n[[layer]]\n{body}\n")
+    with pytest.raises(AssetError) as e:
+        load_library(extra=[user])
+    assert needle in str(e.value) and str(user) in str(e.value)
+
+
+# ---------------------------------------------------------------- plan
+def test_the_plan_shows_frames_eases_and_weights():
+    p = plan_for(parse(STANDING), LIB)
+    hype, wave = p.layers
+    assert (hype["start_frame"], hype["end_frame"], hype["request"]) == (0, 90, 0)   # for 3s
+    assert (wave["start_frame"], wave["end_frame"], wave["request"]) == (120, 180, None)
+    assert hype["ease_in_frames"] == hype["ease_out_frames"] == round(0.25 * 30)
+    assert hype["weights"] == {"legs": 0.0, "spine": 0.3, "head": 0.5, "arms": 1.0}
+    from sequencer.core.plan import Plan
+    assert Plan.loads(p.dumps(stored=True)) == p
+
+
+def test_with_ends_with_its_move_when_it_has_no_for():
+    p = plan_for(parse("end 0:08\n0:00 toprock with arms.hype\n0:04 footwork\n"), LIB)
+    start = next(r.start_frame for r in p.requests if r.index == 1)
+    (hype,) = p.layers
+    assert hype["start_frame"] == 0 and hype["end_frame"] <= start
+
+
+# ---------------------------------------------------------------- bake
+def test_legs_and_hips_are_untouched_bit_for_bit_arms_move(standing):
+    tl, base = standing
+    sk = tl.skeleton
+    legs = [sk.index(n) for n in ("pelvis_l", "knee_l", "ankle_l", "foot_l", "toe_l",
+                                  "pelvis_r", "knee_r", "ankle_r", "foot_r", "toe_r",
+                                  "spine_1_base")]
+    assert np.array_equal(tl.rotations[:, legs], base.rotations[:, legs])
+    assert np.array_equal(tl.root_translation, base.root_translation)
+    arm = sk.index("shoulder_r")
+    assert np.abs(tl.rotations[20:70, arm] - base.rotations[20:70, arm]).max() > 0.2
+
+
+def test_weights_per_joint_at_full_weight(standing):
+    """On a frame at full weight, each joint is the slerp of the move's and the layer's
+    rotation by its weight: arms 1 (the layer's), spine 0.3, head 0.5."""
+    from sequencer.core import quat as Q
+    tl, base = standing
+    sk = tl.skeleton
+    clip = LIB.load_clips()["arms.hype"]
+    f = 45                                   # well inside [0, 90), past the 8-frame ease
+    layer_rot = clip.sample(np.array([float(f)]))[0][0]
+    for name, w in (("shoulder_l", 1.0), ("elbow_r", 1.0), ("spine_3", 0.3), ("neck", 0.5)):
+        j = sk.index(name)
+        want = Q.slerp(base.rotations[f, j], layer_rot[j], w)
+        assert Q.angle_between(tl.rotations[f, j], want) < 1e-3, name
+
+
+def test_eases_in_and_out_and_ends_after_for(standing):
+    tl, base = standing
+    sk = tl.skeleton
+    arms = [sk.index(n) for n in ("shoulder_l", "elbow_l", "shoulder_r", "elbow_r")]
+    diff = np.abs(tl.rotations[:, arms] - base.rotations[:, arms]).max(axis=(1, 2))
+    assert np.all(diff[90:120] == 0) and np.all(diff[180:] == 0)   # after 'for 3s', between
+    assert diff[0] < 0.25 * diff[45] and diff[89] < 0.25 * diff[45]  # eased at both ends
+    step = np.linalg.norm(np.diff(tl.positions, axis=0), axis=-1).max(axis=1)
+    assert step.max() * 30 < 12.0            # no jump at the layer's edges
+
+
+def test_layered_takes_pass_the_timeline_checks(standing, fight):
+    from sequencer.checks.timeline import check_timeline, timeline_figures
+    for tl, _ in (standing, fight):
+        assert check_timeline(tl) == []
+        v, a, _ = timeline_figures(tl)
+        assert v <= 12.0 and a <= 270.0
+
+
+def test_a_layer_never_makes_a_planted_hand_slide(fight):
+    """footwork and the chair freeze have their hands planted: the layers are held off
+    those joints (recorded, warned at the line), the palms sit exactly where the move
+    puts them whenever they are on the floor, and the skating check measures the same."""
+    from sequencer.bake.overlays import low_frames
+    from sequencer.checks.timeline import timeline_figures
+    tl, base = fight
+    hype, wave = tl.plan.layers
+    assert {h["effector"] for h in hype["held_off"]} == {"palm_l", "palm_r"}
+    assert "palm_r" in {h["effector"] for h in wave["held_off"]}
+    sk = tl.skeleton
+    low = low_frames(sk, base.positions)
+    for name in ("palm_l", "palm_r"):
+        j = sk.index(name)
+        assert low[90:200, j].sum() > 40
+        np.testing.assert_array_equal(tl.positions[low[:, j], j], base.positions[low[:, j], j])
+    sk_l, sk_b = timeline_figures(tl)[2], timeline_figures(base)[2]
+    assert sk_l.per_effector["palm_l"] == sk_b.per_effector["palm_l"]
+    assert sk_l.per_effector["palm_r"] == sk_b.per_effector["palm_r"]
+    assert sk_l.ratio <= sk_b.ratio
+    # the free arm still layers where the other hand is planted
+    assert np.abs(tl.positions[90:200] - base.positions[90:200]).max() > 0.1
+
+
+def test_check_warns_at_the_line_and_json_shows_held_off(tmp_path):
+    from sequencer.cli import cli
+    p = tmp_path / "fight.txt"
+    p.write_text(FIGHT)
+    r = CliRunner().invoke(cli, ["check", str(p), "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert [x["layer"] for x in d["layers"]] == ["arms.hype", "arms.wave"]
+    assert d["layers"][0]["held_off"][0]["effector"] in ("palm_l", "palm_r")
+    w = [x for x in d["warnings"] if "fights the planted" in x["message"]]
+    assert w and w[0]["line"] == 4 and w[0]["message"].startswith("col 35: layer 'arms.hype'")
+    r = CliRunner().invoke(cli, ["check", str(p)])
+    assert "layer: arms.hype (line 4)" in r.output and "warning: line 4: col 35" in r.output
+    r = sequence("check", p, "--strict")
+    assert r.returncode == 2 and "fights the planted" in r.stderr
+
+
+def test_bake_is_deterministic():
+    a, _ = bake_both(STANDING)
+    b = timeline_for_plan(plan_for(parse(STANDING), LIB), LIB)
+    assert a.rotations.tobytes() == b.rotations.tobytes()
+    assert a.plan.dumps(stored=True) == b.plan.dumps(stored=True)
+
+
+def test_exports_carry_the_layer(standing, tmp_path):
+    from sequencer.core.kinematics import forward_kinematics
+    from sequencer.formats.bvh import read_generic_bvh
+    from sequencer.formats.export import export_bvh, export_glb, read_glb_positions
+    from sequencer.core.timeline import load_timeline, save_timeline
+    tl, base = standing
+    export_bvh(tl, tmp_path / "t.bvh")
+    sk2, rot, root, _ = read_generic_bvh(tmp_path / "t.bvh")
+    pos = forward_kinematics(sk2, rot, root)[0]
+    np.testing.assert_allclose(pos[45], tl.positions[45], atol=1e-3)
+    export_glb(tl, tmp_path / "t.glb")
+    names, gpos, _ = read_glb_positions(tmp_path / "t.glb")
+    j = list(names).index("palm_r")
+    np.testing.assert_allclose(gpos[45, j], tl.positions[45, tl.skeleton.index("palm_r")], atol=1e-3)
+    assert np.linalg.norm(tl.positions[45, tl.skeleton.index("palm_r")]
+                          - base.positions[45, tl.skeleton.index("palm_r")]) > 0.2
+    save_timeline(tl, tmp_path / "t.npz")             # the .npz (and so .blend) keeps it too
+    back = load_timeline(tmp_path / "t.npz")
+    assert np.array_equal(back.rotations, tl.rotations) and back.plan.layers == tl.plan.layers
