@@ -52,7 +52,7 @@ def parse_score(text: str, path: str = "<score>", library=None):
     from sequencer.score import parse_score as parse
     lib = _library(library)
     return parse(text, path, lib.requestable_names, lib.group_defaults,
-                 one_shots=lib.one_shots, max_speeds=lib.max_speeds)
+                 one_shots=lib.one_shots, max_speeds=lib.max_speeds, layer_names=list(lib.layers))
 
 
 def resolve(score, library=None, *, react: bool = False):

@@ -213,8 +213,9 @@ def test_a_layer_never_makes_a_planted_hand_slide(fight):
     assert sk_l.per_effector["palm_l"] == sk_b.per_effector["palm_l"]
     assert sk_l.per_effector["palm_r"] == sk_b.per_effector["palm_r"]
     assert sk_l.ratio <= sk_b.ratio
-    # the free arm still layers where the other hand is planted
-    assert np.abs(tl.positions[90:200] - base.positions[90:200]).max() > 0.1
+    # in the chair freeze (right hand planted) the free left arm still takes the layer
+    left = tl.skeleton.index("palm_l")
+    assert np.linalg.norm(tl.positions[220:300, left] - base.positions[220:300, left], axis=-1).max() > 0.2
 
 
 def test_check_warns_at_the_line_and_json_shows_held_off(tmp_path):
@@ -260,3 +261,50 @@ def test_exports_carry_the_layer(standing, tmp_path):
     save_timeline(tl, tmp_path / "t.npz")             # the .npz (and so .blend) keeps it too
     back = load_timeline(tmp_path / "t.npz")
     assert np.array_equal(back.rotations, tl.rotations) and back.plan.layers == tl.plan.layers
+
+
+def test_layer_clips_pass_the_linter():
+    """Each layer's clip is a clip like any other: the linter's checks (seam, floor,
+    speed, acceleration, skating) find nothing in it."""
+    from sequencer.checks.lint import lint_clip
+    clips = LIB.load_clips()
+    for layer in LIB.layers.values():
+        row, recs = lint_clip(clips[layer.clip], load_skel())
+        assert recs == [], (layer.name, [r.message for r in recs])
+        assert clips[layer.clip].loop and clips[layer.clip].num_frames == layer.frames
+
+
+def load_skel():
+    from sequencer.core.skeleton import load_skeleton
+    return load_skeleton()
+
+
+OVER_EVERYTHING = """title "a layer over every kind of move"
+end 0:20
+0:00   toprock
+0:03   windmill for 2s
+0:06   headspin for 2s
+0:10   footwork for 2s
+0:13   freeze.chair hold 1s
+0:16   toprock
+0:00   layer arms.hype for 20s
+0:00.5 look at camera for 19s
+"""
+
+
+def test_a_layer_and_a_look_over_every_kind_of_move_add_no_timeline_issue():
+    """Standing, power, headspin, footwork, freeze and the bridges between them, under one
+    layer and one look all the way: the timeline checks report exactly what they report
+    without them (no new speed, acceleration, floor, continuity or skating record), and
+    the skating figures are the same."""
+    from sequencer.checks.timeline import check_timeline, timeline_figures
+    from sequencer.pipeline import timeline_exemptions
+    tl, base = bake_both(OVER_EVERYTHING)
+    ex = timeline_exemptions(tl.plan, LIB)
+    key = (lambda i: (i.check, i.frame, i.joint))
+    assert {key(i) for i in check_timeline(tl, exempt=ex)} == \
+        {key(i) for i in check_timeline(base, exempt=ex)}
+    (v, a, sk), (v0, a0, sk0) = timeline_figures(tl, ex), timeline_figures(base, ex)
+    assert v <= max(v0, 12.0) and a <= max(a0, 270.0)
+    assert (sk.contact_frames, sk.skating_frames) == (sk0.contact_frames, sk0.skating_frames)
+    assert np.abs(tl.positions - base.positions).max() > 0.3      # and it does show

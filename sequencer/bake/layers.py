@@ -10,25 +10,27 @@ rotation is slerped from the move's towards the layer's by
   partly, arms 1, over core.blend.JOINT_GROUPS) or its own (``joints``); the hips (the
   root) are never moved, so the floor path and the legs stay the move's bit for bit;
 - ease: a smoothstep in and out over the plan's ``ease_in_frames``/``ease_out_frames``;
-- hold: 0 above any joint that is on the floor in the move underneath (bake/overlays.py,
-  ``hold_off``; those planted contacts are recorded in the layer's ``held_off``), and
-  then, in a second pass, above any joint that the layered pose itself would put on or
-  through the floor (a swinging arm that would hit the ground is kept where the move has
-  it there: no new contact appears that could slide).
+- hold: 0 above any joint that is on the floor in the move underneath, and within a
+  ramp (the ease, at least HOLD_RAMP_S) of it, rising smoothly after (bake/overlays.py,
+  ``hold_off``; those planted contacts are recorded in the layer's ``held_off``); then
+  also wherever the layered pose itself would put a joint on or through the floor (a
+  swinging arm that would hit the ground: no new contact appears that could slide) or
+  make a joint faster than the timeline checks allow (``guarded_blend``).
 
-The slerp is core.blend.blend_poses's (continuous along the frames).
+The slerp is per frame, along the short arc (bake/overlays.py, ``guarded_blend``).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from sequencer.core import quat as Q
-from sequencer.core.blend import blend_poses
 from sequencer.core.errors import AssetError
-from sequencer.core.kinematics import world_arrays
-from sequencer.bake.overlays import ease_curve, hold_off, low_frames
+from sequencer.bake.overlays import ease_curve, guarded_blend
 
-__all__ = ["apply_layer", "layer_weights"]
+__all__ = ["apply_layer", "layer_weights", "HOLD_RAMP_S"]
+
+#: the shortest time over which a layer or look is eased off a contact (and back)
+HOLD_RAMP_S = 0.25
 
 
 def layer_weights(layer: dict, skeleton) -> np.ndarray:
@@ -65,23 +67,16 @@ def apply_layer(layer: dict, clips, skeleton, rot: np.ndarray, root: np.ndarray,
                          f"the skeleton has {skeleton.num_joints}")
     n = b - a
     ease = int(layer.get("ease_in_frames", 0)), int(layer.get("ease_out_frames", 0))
-    ramp = max(3, max(ease))
-    lo, hi = max(0, a - ramp - 1), min(rot.shape[0], b + ramp + 1)   # contacts near it count
+    ramp = max(max(ease), round(HOLD_RAMP_S * fps))
+    lo, hi = max(0, a - 2 * ramp - 1), min(rot.shape[0], b + 2 * ramp + 1)   # contacts near it count
     base = Q.normalize(np.asarray(rot[lo:hi], dtype=np.float64))
     t = np.asarray(root[lo:hi], dtype=np.float64)
-    pos, _ = world_arrays(skeleton, base, t, rotations_out=False)
     w = np.zeros((hi - lo, skeleton.num_joints))
     w[a - lo:b - lo] = ease_curve(n, *ease)[:, None] * layer_weights(layer, skeleton)[None, :]
-    w, held = hold_off(skeleton, low_frames(skeleton, pos), w, ramp, lo)
     layer_rot = np.repeat(base[:1], hi - lo, axis=0)
     u = np.arange(n, dtype=np.float64) * clip.fps / fps
     layer_rot[a - lo:b - lo] = clip.sample(u)[0]
-    out, _ = blend_poses(base, t, layer_rot, t, w)
-    new_pos, _ = world_arrays(skeleton, out, t, rotations_out=False)
-    fresh = low_frames(skeleton, new_pos) & ~low_frames(skeleton, pos)
-    if fresh.any():                      # the layer itself would touch the floor: not there
-        w, _ = hold_off(skeleton, fresh, w, ramp, lo, record=False)
-        out, _ = blend_poses(base, t, layer_rot, t, w)
-    moved = w > 0                        # joints with no weight keep their exact values
+    out, held = guarded_blend(skeleton, base, t, layer_rot, w, ramp, fps, lo)
+    moved = np.any(out != base, axis=-1)    # joints with no weight keep their exact values
     rot[lo:hi] = np.where(moved[..., None], out, rot[lo:hi])
     return {**layer, "held_off": held}

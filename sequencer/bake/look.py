@@ -15,7 +15,9 @@ Per frame of the look, from the pose underneath (after the layers):
    shortest rotation; the neck takes ``neck_share`` of the swing, the head the rest.
 4. Blended in by the ease (a smoothstep in and out) and held off where the crown (or
    any joint above the neck) is on the floor: a headspin's contact never moves
-   (bake/overlays.py, ``hold_off``; the look's ``held_off`` records it).
+   (bake/overlays.py, ``hold_off``; the look's ``held_off`` records it), nor where the
+   turn would put the head on the floor or move it faster than the limits
+   (``guarded_blend``).
 
 The look's dict comes back with ``held_off`` and ``clamped_frames`` (frames on which the
 neck limits stopped the head short of the target).
@@ -26,7 +28,8 @@ import numpy as np
 
 from sequencer.core import quat as Q
 from sequencer.core.kinematics import world_arrays
-from sequencer.bake.overlays import ease_curve, hold_off, low_frames
+from sequencer.bake.layers import HOLD_RAMP_S
+from sequencer.bake.overlays import ease_curve, guarded_blend
 
 __all__ = ["apply_look", "look_targets", "swing", "FORWARD"]
 
@@ -87,8 +90,8 @@ def apply_look(look: dict, skeleton, rot: np.ndarray, root: np.ndarray, fps: flo
     neck, head = skeleton.index("neck"), skeleton.index("head")
     chest = int(skeleton.parents[neck])
     ease = int(look.get("ease_in_frames", 0)), int(look.get("ease_out_frames", 0))
-    ramp = max(3, max(ease))
-    lo, hi = max(0, a - ramp - 1), min(rot.shape[0], b + ramp + 1)
+    ramp = max(max(ease), round(HOLD_RAMP_S * fps))
+    lo, hi = max(0, a - 2 * ramp - 1), min(rot.shape[0], b + 2 * ramp + 1)
     base = Q.normalize(np.asarray(rot[lo:hi], dtype=np.float64))
     pos, wrot = world_arrays(skeleton, base, np.asarray(root[lo:hi], dtype=np.float64))
     sl = slice(a - lo, b - lo)
@@ -106,8 +109,8 @@ def apply_look(look: dict, skeleton, rot: np.ndarray, root: np.ndarray, fps: flo
     target_rot[sl, head] = Q.multiply(Q.inverse(neck_world), head_world)
     w = np.zeros((hi - lo, skeleton.num_joints))
     w[sl, neck] = w[sl, head] = ease_curve(b - a, *ease)
-    w, held = hold_off(skeleton, low_frames(skeleton, pos), w, ramp, lo)
-    for j in (neck, head):
-        q = Q.slerp(base[:, j], target_rot[:, j], w[:, j])
-        rot[lo:hi, j] = np.where((w[:, j] > 0)[:, None], q, rot[lo:hi, j])
+    t = np.asarray(root[lo:hi], dtype=np.float64)
+    out, held = guarded_blend(skeleton, base, t, target_rot, w, ramp, fps, lo)
+    moved = np.any(out != base, axis=-1)
+    rot[lo:hi] = np.where(moved[..., None], out, rot[lo:hi])
     return {**look, "held_off": held, "clamped_frames": int(clamped.sum())}

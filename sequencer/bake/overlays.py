@@ -23,11 +23,12 @@ from functools import lru_cache
 
 import numpy as np
 
+from sequencer.core import quat as Q
 from sequencer.core.contacts import contact_rule
 from sequencer.core.skeleton import ancestors
 
 __all__ = ["apply_overlays", "ease_curve", "hold_factor", "hold_off", "low_frames",
-           "held_off_warnings"]
+           "held_off_warnings", "guarded_blend", "too_fast"]
 
 
 def apply_overlays(plan, clips, skeleton, rot: np.ndarray, root: np.ndarray):
@@ -55,20 +56,21 @@ def ease_curve(n: int, ease_in: int, ease_out: int) -> np.ndarray:
 
 
 def hold_factor(touch: np.ndarray, ramp: int) -> np.ndarray:
-    """(n,) factors: 0 on touching frames, rising by a smoothstep to 1 at ``ramp`` + 1
-    frames away from the nearest one (1 everywhere when none touches)."""
+    """(n,) factors: 0 on touching frames and within ``ramp`` frames of them, then rising
+    smoothly to 1 over the next ``ramp`` frames (the frames free of contact, smoothed by a
+    Hann window of 2 ramp + 1 frames: no kink even between two contacts close together,
+    where a gap shorter than 2 ramp frames stays at 0). 1 everywhere when none touches."""
     touch = np.asarray(touch, bool)
     n = len(touch)
     if not touch.any():
         return np.ones(n)
-    idx = np.flatnonzero(touch)
-    i = np.arange(n)
-    pos = np.searchsorted(idx, i)
-    left = np.abs(i - idx[np.clip(pos - 1, 0, len(idx) - 1)])
-    right = np.abs(idx[np.clip(pos, 0, len(idx) - 1)] - i)
-    dist = np.minimum(left, right).astype(np.float64)
-    x = np.clip(dist / (max(ramp, 0) + 1), 0, 1)
-    return x * x * (3 - 2 * x)
+    r = max(int(ramp), 1)
+    near = np.convolve(touch.astype(np.float64), np.ones(2 * r + 1), mode="same") > 0.5
+    k = np.hanning(2 * r + 3)[1:-1]
+    free = np.pad((~near).astype(np.float64), r, mode="edge")
+    out = np.convolve(free, k / k.sum(), mode="valid")
+    out[near & (out < 1e-12)] = 0.0
+    return np.clip(out, 0.0, 1.0)
 
 
 def low_frames(skeleton, pos: np.ndarray) -> np.ndarray:
@@ -79,11 +81,70 @@ def low_frames(skeleton, pos: np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=4)
-def _watched() -> frozenset:
-    """The effectors the skating check watches (``[skating]`` of assets/lint_bands.toml)."""
+def _bands() -> dict:
     from sequencer.core.contacts import RULES_PATH
     from sequencer.core.files import read_toml
-    return frozenset(read_toml(RULES_PATH, "band file").get("skating", {}).get("effectors", ()))
+    return read_toml(RULES_PATH, "band file")
+
+
+def _watched() -> frozenset:
+    """The effectors the skating check watches (``[skating]`` of assets/lint_bands.toml)."""
+    return frozenset(_bands().get("skating", {}).get("effectors", ()))
+
+
+def too_fast(pos: np.ndarray, base: np.ndarray, fps: float) -> np.ndarray:
+    """(n,) bool: frames where some joint of ``pos`` (n, J, 3) is faster or accelerates
+    harder than the timeline checks allow ([thresholds] of assets/lint_bands.toml) and
+    than the same joint in ``base`` (the move underneath: its own figures are its own)."""
+    th = _bands()["thresholds"]
+    vmax, amax = float(th["joint_speed_max_m_s"]), float(th["joint_accel_max_m_s2"])
+    bad = np.zeros(len(pos), bool)
+    if len(pos) < 3:
+        return bad
+    v = np.linalg.norm(np.diff(pos, axis=0), axis=-1) * fps
+    v0 = np.linalg.norm(np.diff(base, axis=0), axis=-1) * fps
+    step = ((v > vmax) & (v > v0 + 1e-6)).any(axis=1)
+    bad[:-1] |= step
+    bad[1:] |= step
+    a = np.linalg.norm(np.diff(pos, n=2, axis=0), axis=-1) * fps * fps
+    a0 = np.linalg.norm(np.diff(base, n=2, axis=0), axis=-1) * fps * fps
+    bad[1:-1] |= ((a > amax) & (a > a0 + 1e-6)).any(axis=1)
+    return bad
+
+
+#: how many times ``guarded_blend`` looks again after holding an overlay off somewhere
+GUARD_PASSES = 6
+
+
+def guarded_blend(skeleton, base: np.ndarray, root: np.ndarray, target: np.ndarray,
+                  weights: np.ndarray, ramp: int, fps: float, first_frame: int):
+    """Blend ``target`` (n, J, 4) into ``base`` by ``weights`` (n, J), kept off the floor's
+    contacts and inside the speed limits (module docstring): (rotations (n, J, 4), the
+    held-off records). Joints whose weight stays 0 keep ``base`` exactly.
+
+    1. ``hold_off`` above every joint that is low in ``base`` (recorded: planted contacts);
+    2. blend (a slerp per frame along the short arc: a layer's pose is not a spin, and
+       core.blend's arc kept continuous over the frames would turn a joint whose
+       quaternion changes hemisphere a whole turn); then wherever the blend puts a joint low that was not (a swinging arm that
+       would hit the floor, a head turned into it), or makes a joint faster than the limits
+       (and than ``base``), hold off there too, and blend again, until neither happens."""
+    from sequencer.core.kinematics import world_arrays
+    pos0, _ = world_arrays(skeleton, base, root, rotations_out=False)
+    low0 = low_frames(skeleton, pos0)
+    w, held = hold_off(skeleton, low0, weights, ramp, first_frame)
+    for _ in range(GUARD_PASSES):
+        out = Q.slerp(base, target, w)
+        pos, _ = world_arrays(skeleton, out, root, rotations_out=False)
+        fresh = low_frames(skeleton, pos) & ~low0
+        fast = too_fast(pos, pos0, fps)
+        if not fresh.any() and not fast.any():
+            break
+        w, _ = hold_off(skeleton, fresh, w, ramp, first_frame, record=False)
+        w = w * hold_factor(fast, ramp)[:, None]
+    else:                                 # still not clean: nothing of it there
+        w = w * hold_factor(fresh.any(axis=1) | fast, 2 * ramp)[:, None]
+        out = Q.slerp(base, target, w)
+    return np.where((w > 0)[..., None], out, base), held
 
 
 def hold_off(skeleton, low: np.ndarray, weights: np.ndarray, ramp: int, first_frame: int,
@@ -99,6 +160,8 @@ def hold_off(skeleton, low: np.ndarray, weights: np.ndarray, ramp: int, first_fr
         if not touch.any():
             continue
         chain = ancestors(skeleton.parents, e)
+        if not chain:                      # the root: no overlay ever moves it
+            continue
         before = w[:, chain].max(axis=1)
         if not (before > 0).any():
             continue

@@ -31,7 +31,8 @@ NAME_PATTERN = r"[A-Za-z_][A-Za-z0-9_.\-]*\Z"
 _NAME_RE = re.compile(NAME_PATTERN)
 _TIME_LIKE_RE = re.compile(r"(f[0-9]+|x[0-9].*)\Z")
 MAX_NAME_CHARS = 64
-RESERVED_WORDS = frozenset({"bar", "bars", "beat", "beats", "x", "for", "hold", "speed", "on",
+RESERVED_WORDS = frozenset({"bar", "bars", "beat", "beats", "x", "for", "hold", "speed", "on", "with",
+                            "layer", "look",
                             "title", "fps", "tempo", "skill", "end", "music", "sync"})
 
 
