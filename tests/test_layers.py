@@ -308,3 +308,36 @@ def test_a_layer_and_a_look_over_every_kind_of_move_add_no_timeline_issue():
     assert v <= max(v0, 12.0) and a <= max(a0, 270.0)
     assert (sk.contact_frames, sk.skating_frames) == (sk0.contact_frames, sk0.skating_frames)
     assert np.abs(tl.positions - base.positions).max() > 0.3      # and it does show
+
+
+@pytest.mark.bpy
+def test_the_blend_export_carries_the_layer(standing, tmp_path):
+    """The .blend's armature, read back by Blender, has the layered arm (not the move's)."""
+    pytest.importorskip("bpy")
+    import subprocess
+    import sys
+    import textwrap
+    from sequencer.render.blender import export_blend
+    tl, base = standing
+    export_blend(tl, tmp_path / "t.blend")
+    script = textwrap.dedent("""
+        import json, sys
+        import bpy
+        bpy.ops.wm.open_mainfile(filepath=sys.argv[-1])
+        sc = bpy.context.scene
+        arm = [o for o in bpy.data.objects if o.type == "ARMATURE"][0]
+        pos = []
+        for f in (20, 45, 70):
+            sc.frame_set(f)
+            pos.append(list(arm.matrix_world @ arm.pose.bones["palm_r"].head))
+        print("RESULT " + json.dumps(pos))
+    """)
+    r = subprocess.run([sys.executable, "-c", script, "--", str(tmp_path / "t.blend")],
+                       capture_output=True, text=True, timeout=180)
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert r.returncode == 0 and line, r.stdout[-2000:] + r.stderr[-2000:]
+    axis = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])   # Z-up to Y-up
+    got = np.asarray(json.loads(line[0][len("RESULT "):])) @ axis
+    j = tl.skeleton.index("palm_r")
+    np.testing.assert_allclose(got, tl.positions[[20, 45, 70], j], atol=2e-3)
+    assert np.linalg.norm(got - base.positions[[20, 45, 70], j], axis=-1).min() > 0.1
