@@ -341,3 +341,31 @@ def test_the_blend_export_carries_the_layer(standing, tmp_path):
     j = tl.skeleton.index("palm_r")
     np.testing.assert_allclose(got, tl.positions[[20, 45, 70], j], atol=2e-3)
     assert np.linalg.norm(got - base.positions[[20, 45, 70], j], axis=-1).min() > 0.1
+
+
+def test_on_a_beat_grid_a_layer_pumps_on_the_beat():
+    """arms.hype declares 2 beats a cycle, its top at frame 7 (and 22): under `sync beats`
+    at 95 bpm every beat the layer covers shows the hands at the top."""
+    from sequencer.bake.layers import layer_clip_frames
+    text = "tempo 95 offset 0.3s\nsync beats\nend 0:06\n0:00 toprock with arms.hype for 5s\n"
+    plan = plan_for(parse(text), LIB)
+    (hype,) = plan.layers
+    assert (hype["beats"], hype["beat_frame"]) == (2.0, 7) and "on the beat" in hype["reason"]
+    grid = plan.music["grid"]
+    beats = np.asarray(grid["beats"]) - grid["offset"]
+    clip = LIB.load_clips()["arms.hype"]
+    n = hype["end_frame"] - hype["start_frame"]
+    u = layer_clip_frames(hype, clip, n, 30.0, beats)
+    t = np.arange(n) / 30.0
+    on = [b for b in beats if 0 <= b < t[-1]]
+    assert len(on) >= 6
+    for b in on:
+        assert abs(np.interp(b, t, np.unwrap(u, period=30)) % 15 - 7) < 1e-6
+    assert np.all(np.abs(np.diff(np.unwrap(u, period=30))) < 1.0)    # smooth: ~0.79 x speed
+    # without a grid it plays as authored
+    (plain,) = plan_for(parse("end 0:06\n0:00 toprock with arms.hype for 5s\n"), LIB).layers
+    assert "beats" not in plain
+    np.testing.assert_allclose(layer_clip_frames(plain, clip, 10, 30.0, None), np.arange(10))
+    tl = timeline_for_plan(plan, LIB)
+    from sequencer.checks.timeline import check_timeline
+    assert check_timeline(tl) == []

@@ -1,7 +1,8 @@
 """One weighted layer over the baked moves: the prototype's "run with a wave".
 
 The layer's clip (a loop, from the library's ``[[layer]]``) plays from its first frame at
-the layer's ``start_frame``, at its own fps resampled to the score's. Every joint's local
+the layer's ``start_frame``, at its own fps resampled to the score's; or, for a layer that
+declares ``beats`` in a plan with a beat grid, on the beat (``layer_clip_frames``). Every joint's local
 rotation is slerped from the move's towards the layer's by
 
     weight[f, j] = ease[f] x joint weight[j] x hold[f, j]
@@ -27,7 +28,7 @@ from sequencer.core import quat as Q
 from sequencer.core.errors import AssetError
 from sequencer.bake.overlays import ease_curve, guarded_blend
 
-__all__ = ["apply_layer", "layer_weights", "HOLD_RAMP_S"]
+__all__ = ["apply_layer", "layer_weights", "layer_clip_frames", "HOLD_RAMP_S"]
 
 #: the shortest time over which a layer or look is eased off a contact (and back)
 HOLD_RAMP_S = 0.25
@@ -53,8 +54,26 @@ def layer_weights(layer: dict, skeleton) -> np.ndarray:
     return np.clip(out, 0.0, 1.0)
 
 
+def layer_clip_frames(layer: dict, clip, n: int, fps: float,
+                      beats_s: np.ndarray | None = None) -> np.ndarray:
+    """(n,) clip frames the layer shows on its n frames. As authored: from frame 0 at the
+    clip's fps. With ``beats`` in the layer and the grid's beat times (score seconds): one
+    cycle per ``beats`` beats along the grid (a drifting grid drifts it), ``beat_frame``
+    on the first beat at or after the layer's start, and on every beat a cycle holds."""
+    if beats_s is None or not layer.get("beats") or len(beats_s) < 2:
+        return np.arange(n, dtype=np.float64) * clip.fps / fps
+    t = (int(layer["start_frame"]) + np.arange(n, dtype=np.float64)) / fps
+    k = np.arange(len(beats_s), dtype=np.float64)
+    b = np.interp(t, beats_s, k)                 # the beat position, linear past the ends
+    b = np.where(t < beats_s[0], (t - beats_s[0]) / (beats_s[1] - beats_s[0]), b)
+    b = np.where(t > beats_s[-1], k[-1] + (t - beats_s[-1]) / (beats_s[-1] - beats_s[-2]), b)
+    cycle = float(clip.num_frames)
+    u = float(layer.get("beat_frame", 0)) + (b - np.ceil(b[0] - 1e-9)) * cycle / float(layer["beats"])
+    return np.mod(u, cycle)
+
+
 def apply_layer(layer: dict, clips, skeleton, rot: np.ndarray, root: np.ndarray,
-                fps: float) -> dict:
+                fps: float, beats_s: np.ndarray | None = None) -> dict:
     """Blend one plan layer into ``rot`` (F, J, 4), in place; returns the layer's dict with
     ``held_off`` (the planted contacts that held it off, see bake/overlays.py)."""
     a, b = int(layer["start_frame"]), int(layer["end_frame"])
@@ -74,7 +93,7 @@ def apply_layer(layer: dict, clips, skeleton, rot: np.ndarray, root: np.ndarray,
     w = np.zeros((hi - lo, skeleton.num_joints))
     w[a - lo:b - lo] = ease_curve(n, *ease)[:, None] * layer_weights(layer, skeleton)[None, :]
     layer_rot = np.repeat(base[:1], hi - lo, axis=0)
-    u = np.arange(n, dtype=np.float64) * clip.fps / fps
+    u = layer_clip_frames(layer, clip, n, fps, beats_s)
     layer_rot[a - lo:b - lo] = clip.sample(u)[0]
     out, held = guarded_blend(skeleton, base, t, layer_rot, w, ramp, fps, lo)
     moved = np.any(out != base, axis=-1)    # joints with no weight keep their exact values

@@ -39,7 +39,11 @@ def apply_overlays(plan, clips, skeleton, rot: np.ndarray, root: np.ndarray):
     from sequencer.bake.layers import apply_layer
     from sequencer.bake.look import apply_look
     fps = float(plan.fps)
-    layers = tuple(apply_layer(dict(x), clips, skeleton, rot, root, fps) for x in plan.layers)
+    grid = (plan.music or {}).get("grid") or {}
+    beats_s = (np.asarray(grid["beats"], dtype=np.float64) - float(grid.get("offset", 0.0))
+               if len(grid.get("beats", ())) >= 2 else None)     # the grid's beats, score seconds
+    layers = tuple(apply_layer(dict(x), clips, skeleton, rot, root, fps, beats_s)
+                   for x in plan.layers)
     looks = tuple(apply_look(dict(x), skeleton, rot, root, fps) for x in plan.looks)
     return rot, replace(plan, layers=layers, looks=looks)
 

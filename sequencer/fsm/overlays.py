@@ -9,6 +9,8 @@ and looks").
 - A ``layer`` or ``look`` line starts on its own frame and lasts its ``for`` (over
   whatever plays); without one, until the next request begins (the next move's first
   frame), or the plan's end. Nothing lasts past the plan's end.
+- A layer that declares ``beats`` plays on the plan's beat grid when it has one (the
+  plan row carries ``beats`` and ``beat_frame``; bake/layers.py, ``layer_clip_frames``).
 - Each eases in and out over the layer's ``ease_s`` (a look: ``[look] ease_s``), at most
   half its length: the weights are a smoothstep up and down (bake/overlays.py).
 
@@ -66,10 +68,13 @@ def attach_overlays(score, library, plan: Plan) -> Plan:
                "ease_out_frames": ease, "line": o.line, "col": o.col}
         if o.kind == "layer":
             layer = names[o.name]
+            beat = ({"beats": layer.beats, "beat_frame": layer.beat_frame}
+                    if layer.beats and (plan.music or {}).get("grid") else {})
             layers.append({"layer": o.name, "clip": layer.clip, **row,
                            "request": o.request, "weights": dict(layer.weights),
-                           "joints": dict(layer.joints),
-                           "reason": f"{o.name} over the move {how}"})
+                           "joints": dict(layer.joints), **beat,
+                           "reason": f"{o.name} over the move {how}"
+                                     + (" on the beat" if beat else "")})
         else:
             looks.append({"target": o.name, **row, **_look_data(library.look, o.name),
                           "reason": f"look at {o.name} {how}"})

@@ -13,6 +13,9 @@ single joints. Its clip is built from its key file like any other clip
     never moves the hips: the floor and the route belong to the move); ``joints``: joint
     name -> 0..1 (checked against the skeleton when the plan is made).
  4. ``ease_s`` (0..2 s, default 0.25): how long the layer takes to come in and to go out.
+ 5. ``beats`` (optional, 0.5..64): the beats one cycle spans; with a beat grid in the plan
+    (``sync beats``/``on beat``, or ``music``) the layer then plays on the grid, its
+    ``beat_frame`` (a frame of the cycle, default 0: the pump, the wave's turn) on a beat.
 
 The **look** table (``[look]``, optional; defaults below) says how far the head and neck
 turn for ``look at``: ``yaw_deg`` (either side of the chest), ``pitch_up_deg``,
@@ -45,6 +48,8 @@ class Layer:
     joints: Mapping[str, float] = field(default_factory=dict)
     ease_s: float = 0.25
     description: str = ""
+    beats: float | None = None
+    beat_frame: int = 0
 
     def joint_weights(self, names) -> list[float]:
         """One weight per joint of ``names`` (the skeleton's): a joint's own entry, else its
@@ -133,9 +138,14 @@ def load_layers(rows: list[dict], path: Path, fps: int, taken, where=lambda row,
         desc = row.get("description", "")
         if not isinstance(desc, str):
             raise _e(p, f"{what}: description must be text")
+        beats = None if row.get("beats") is None else _number(row, "beats", None, p, what, 0.5, 64.0)
+        beat_frame = row.get("beat_frame", 0)
+        if isinstance(beat_frame, bool) or not isinstance(beat_frame, int) \
+                or not 0 <= beat_frame < frames:
+            raise _e(p, f"{what}: beat_frame must be a frame in 0..{frames - 1}")
         layers[name] = Layer(name, clip, frames, _number(row, "fps", fps, p, what, 1.0, 480.0),
                              weights, joints, _number(row, "ease_s", 0.25, p, what, 0.0, 2.0),
-                             desc)
+                             desc, beats, beat_frame)
     return layers
 
 
