@@ -121,13 +121,15 @@ def size_option(default: str = "1280x720", even: bool = False,
                         show_default=True, help=help)
 
 
-CAMERAS = ("follow", "orbit", "front", "side")  # sequencer.render.camera.CAMERA_KINDS
+CAMERAS = ("score", "follow", "orbit", "front", "side")  # sequencer.render.camera.CAMERA_KINDS
 
 
-def camera_option(default: str = "follow"):
-    """``--camera follow|orbit|front|side`` -> ``camera``."""
+def camera_option(default: str = "score"):
+    """``--camera score|follow|orbit|front|side`` -> ``camera``."""
     return click.option("--camera", type=click.Choice(CAMERAS), default=default, show_default=True,
-                        help="Camera: follow the dancer, orbit, or a fixed front or side view.")
+                        help="Camera: the score's shots (its camera lines, else automatic "
+                             "direction), or one path for the whole take: follow the dancer, "
+                             "orbit, or a fixed front or side view.")
 
 
 def no_shadows_option():

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from sequencer.core.files import atomic_write
+from sequencer.core.shots import Shot
 
 __all__ = ["Segment", "RequestResult", "PlanWarning", "Plan", "save_plan", "load_plan"]
 
@@ -136,6 +137,8 @@ class Plan:
                grid), or None; the renderers mux the track and the HUD counts bars from it
     accents  : one dict per accent of an ``on beat`` request (sequencer.fsm.beats): request,
                line, state, accent_s, beat_s, error_s, error_frames
+    shots    : the camera's shots (sequencer.core.shots.Shot), by frame: the score's camera
+               lines and the automatic direction (sequencer.fsm.direct); JSON key "camera"
     """
     fps: int
     frames: int
@@ -149,6 +152,7 @@ class Plan:
     title: str | None = None
     music: dict | None = None
     accents: tuple[dict, ...] = ()
+    shots: tuple[Shot, ...] = ()
 
     def to_json(self) -> dict:
         # music and accents only when there are some: a plan without music is the same
@@ -158,6 +162,8 @@ class Plan:
             extra["music"] = dict(self.music)
         if self.accents:
             extra["accents"] = [dict(a) for a in self.accents]
+        if self.shots:
+            extra["camera"] = [s.to_json() for s in self.shots]
         from sequencer.core.rate import fps_to_json
         if "fps_rational" in fps_to_json(self.fps):  # an NTSC rate: exactly, beside "fps"
             extra["fps_rational"] = fps_to_json(self.fps)["fps_rational"]
@@ -198,7 +204,8 @@ class Plan:
                    tuple(PlanWarning(w["message"], w.get("line")) for w in d.get("warnings", [])),
                    tuple(d.get("fatigue", [])), tuple(d.get("trace", [])),
                    str(d.get("mode", "arrive")), float(d.get("skill", 1.0)), d.get("title"),
-                   d.get("music"), tuple(d.get("accents", ())))
+                   d.get("music"), tuple(d.get("accents", ())),
+                   tuple(Shot.from_json(s) for s in d.get("camera", ())))
 
 
 def save_plan(plan: Plan, path: str | Path) -> None:

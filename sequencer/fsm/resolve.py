@@ -31,7 +31,8 @@ def resolve(score: Score, library: MoveLibrary, *, react: bool = False) -> Plan:
 
     ``on beat`` requests (all of them under ``sync beats``) are then moved so that their
     accents land on the beat grid (sequencer.fsm.beats); the plan carries the score's
-    music (``Plan.music``) for the renderers."""
+    music (``Plan.music``) for the renderers, and the camera's shots (``Plan.shots``: the
+    score's camera lines and automatic direction, sequencer.fsm.direct)."""
     def run(reqs):
         return resolve_requests(reqs, library, fps=score.fps, skill=score.skill,
                                 end_frame=score.end_frame, react=react, path=score.path,
@@ -48,7 +49,10 @@ def resolve(score: Score, library: MoveLibrary, *, react: bool = False) -> Plan:
                                        "grid": grid.to_json()}
     else:
         music = score.music_json()
-    return plan if music is None else replace(plan, music=music)
+    plan = plan if music is None else replace(plan, music=music)
+    from sequencer.fsm.direct import direct       # the camera's shots (core.shots)
+    shots, warnings = direct(score, library, plan)
+    return replace(plan, shots=shots, warnings=tuple(plan.warnings) + warnings)
 
 
 class _Collected:

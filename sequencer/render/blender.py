@@ -163,14 +163,23 @@ def _markers(timeline) -> list[tuple[int, str]]:
     return out
 
 
-def build_job(timeline, *, mode: str, size=(1280, 720), camera: str = "follow",
+def _shot_markers(cam) -> list[tuple[int, str]]:
+    """A marker at every shot's first frame, 'camera: close on head' (the plan's shots,
+    as the camera track frames them)."""
+    if cam.shot is None or not len(cam.shot):
+        return []
+    starts = [0] + [int(k) for k in np.flatnonzero(np.diff(cam.shot)) + 1]
+    return [(k, f"camera: {cam.labels[int(cam.shot[k])]}") for k in starts]
+
+
+def build_job(timeline, *, mode: str, size=(1280, 720), camera: str = "score",
               engine: str = "cycles", samples: int = 16, denoise: bool = True,
               fmt: str = "png", frames=(0, None), character: bool = True,
               rig=None) -> tuple[dict, dict]:
     """The worker's job (JSON-able dict) and its arrays (dict for np.savez), GL-free.
     character False: the empty stage; rig: a sequencer.character.rig.Character (None:
     the default one)."""
-    from sequencer.render.camera import camera_path
+    from sequencer.render.camera_track import camera_for
     from sequencer.render.scene import light_pose  # GL-free: the module imports pyrender lazily
     from sequencer.render.scene_spec import STAGE, hex_to_srgb, srgb_to_linear
 
@@ -178,7 +187,7 @@ def build_job(timeline, *, mode: str, size=(1280, 720), camera: str = "follow",
     w, h = int(size[0]), int(size[1])
     pos = np.asarray(timeline.positions, dtype=np.float64)
     try:
-        cam = camera_path(camera, pos, timeline.fps, w / h)
+        cam = camera_for(camera, timeline, w / h)
     except ValueError as e:
         raise RenderError(str(e)) from None
     (cx, cz, half), fv, ff, fc = _stage(pos)
@@ -206,7 +215,8 @@ def build_job(timeline, *, mode: str, size=(1280, 720), camera: str = "follow",
         "yfov": float(cam.yfov), "znear": float(cam.znear), "zfar": float(cam.zfar),
         "lights": lights, "ambient_rgb": lin(STAGE.ambient), "bg_top_rgb": lin(STAGE.bg_top),
         "bg_bottom_rgb": lin(STAGE.bg_bottom), "stage_centre": [cx, 0.0, cz], "stage_half": half,
-        "materials": mats, "character": bool(character), "markers": _markers(timeline),
+        "materials": mats, "character": bool(character),
+        "markers": _markers(timeline) + _shot_markers(cam),
         "parent_pid": os.getpid(),
     }
     arrays = {
@@ -408,7 +418,9 @@ def render_bpy(timeline, opts: RenderOptions, engine: str = "cycles") -> RenderR
     from sequencer.render.frames import frame_runs
     n = len(opts.selection)
     job["runs"] = [[f, last + 1, step] for f, last, step in frame_runs(opts.selection)]
-    overlay = Overlay(timeline, (w, h), opts.hud) if fmt != "exr" else None
+    from sequencer.render.camera_track import camera_for   # the shot names on the HUD
+    overlay = (Overlay(timeline, (w, h), opts.hud, camera=camera_for(opts.camera, timeline, w / h))
+               if fmt != "exr" else None)
     out = _Output(opts, timeline.fps)
     try:
         with contextlib.ExitStack() as stack:
@@ -452,7 +464,7 @@ def _rig(timeline, opts: RenderOptions):
     return character_for(opts.character_path, opts.map_path, timeline.skeleton)
 
 
-def export_blend(timeline, path, size=(1280, 720), camera: str = "follow", samples: int = 64,
+def export_blend(timeline, path, size=(1280, 720), camera: str = "score", samples: int = 64,
                  rig=None) -> None:
     """Write the choreography as a Blender 4.5 scene, atomically.
 
@@ -460,9 +472,10 @@ def export_blend(timeline, path, size=(1280, 720), camera: str = "follow", sampl
     mesh "dancer_body" (the skinned default character: one vertex group per bone with its
     weights, an Armature modifier with preserve volume, i.e. DQS), the baked animation
     as one action "choreography" (frame k = timeline frame k, at the score's fps), the
-    camera path (action "camera_path"), the three sun lights, the stage mat, a world
-    (ambient light; the camera sees the backdrop gradient), a marker at every segment
-    start named for the state (or 'state (limit: X)'), and Cycles set up (CPU, samples,
+    camera path (action "camera_path": the plan's shots by default, one key a frame), the
+    three sun lights, the stage mat, a world (ambient light; the camera sees the backdrop
+    gradient), a marker at every segment start named for the state (or 'state (limit:
+    X)') and one at every shot's first frame ('camera: close on head'), and Cycles set up (CPU, samples,
     denoising, Standard view transform). ``rig``: a user character (rig.Character,
     ``--character``): the armature is then its own rig (its joints and bind pose) with
     its mesh and weights, and the action the timeline retargeted onto it (contact IK

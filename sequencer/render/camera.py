@@ -1,4 +1,5 @@
-"""Camera paths over a whole timeline (numpy only): follow, orbit, front and side.
+"""Camera paths over a whole timeline (numpy only): follow, orbit, front and side (the
+director's shots, ``camera "score"``, are sequencer.render.camera_track's, framed the same way).
 
 Every path is computed at once from the timeline's world joint positions, so smoothing
 is zero-phase (a Gaussian applied forwards and backwards in time: no lag) and the
@@ -21,21 +22,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CameraPath", "CAMERA_KINDS", "camera_path", "look_at", "gaussian_smooth",
-           "running_max"]
+__all__ = ["CameraPath", "CAMERA_KINDS", "PATH_KINDS", "camera_path", "look_at",
+           "gaussian_smooth", "running_max"]
 
-CAMERA_KINDS = ("follow", "orbit", "front", "side")
+PATH_KINDS = ("follow", "orbit", "front", "side")
+CAMERA_KINDS = ("score",) + PATH_KINDS
+"""What a render's ``camera`` may be: "score" (the plan's shots, the score's camera lines
+and automatic direction: sequencer.render.camera_track) or one path over the whole
+timeline (``camera_path``)."""
 
 
 @dataclass(frozen=True)
 class CameraPath:
     """poses : (F, 4, 4) float64 camera-to-world; yfov : radians; znear, zfar : metres;
-    target : (F, 3) the point looked at."""
+    target : (F, 3) the point looked at; shot : (F,) the index of each frame's shot in
+    ``labels`` (the shots' names, for the HUD and the .blend markers), or None for a
+    path with no shots."""
     poses: np.ndarray
     yfov: float
     znear: float
     zfar: float
     target: np.ndarray
+    shot: np.ndarray | None = None
+    labels: tuple = ()
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up=(0.0, 1.0, 0.0)) -> np.ndarray:
@@ -140,8 +149,8 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
     orbit     : the same framing, smoothed twice as much, turning once per orbit_period_s
     front/side: one fixed pose that frames every joint of every frame, from +Z / +X
     """
-    if kind not in CAMERA_KINDS:
-        raise ValueError(f"unknown camera {kind!r} (choose from {', '.join(CAMERA_KINDS)})")
+    if kind not in PATH_KINDS:
+        raise ValueError(f"unknown camera path {kind!r} (choose from {', '.join(PATH_KINDS)})")
     pos = np.asarray(positions, dtype=np.float64)
     F = pos.shape[0]
     sigma = sigma_s * fps

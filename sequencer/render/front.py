@@ -92,7 +92,9 @@ class RenderOptions:
     start_number : sequences: frame k is written as file number k + start_number
     segment    : mp4: one closed GOP over the whole file and no B-frames, so that files
                  rendered apart join without re-encoding (the render farm's segments)
-    camera     : "follow" | "orbit" | "front" | "side" (sequencer.render.camera)
+    camera     : "score" (the plan's shots: the score's camera lines and automatic
+                 direction, sequencer.render.camera_track) | "follow" | "orbit" | "front" |
+                 "side" (one path over the whole timeline, sequencer.render.camera)
     hud        : the text overlay; None means on for mp4 only; never on exr
     shadows    : the key light's shadow map (pyrender)
     msaa       : pyrender multisamples per pixel (0, 2, 4, 8); None means 0 for video and
@@ -114,7 +116,7 @@ class RenderOptions:
     format: str = "mp4"
     size: tuple[int, int] = (1280, 720)
     frames: tuple[int, int] | None = None
-    camera: str = "follow"
+    camera: str = "score"
     hud: bool | None = None
     shadows: bool = True
     msaa: int | None = None

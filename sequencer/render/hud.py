@@ -1,5 +1,6 @@
-"""The heads-up display: state, clip, kind and cause, score time and frame (Pillow text),
-and the finish every engine gives its dancer frames: the backdrop under, the HUD over.
+"""The heads-up display: state, clip, kind and cause, score time and frame, the camera's
+shot (Pillow text), and the finish every engine gives its dancer frames: the backdrop
+under, the HUD over.
 
 GL-free. ``hud_lines`` reads the timeline's Plan (its ``Segment``s); ``draw_hud`` draws
 on the top-left corner of a frame in place; ``Overlay`` composites a rendered RGBA frame
@@ -28,10 +29,11 @@ def _fmt_time(t: float) -> str:
 
 
 def hud_lines(segments: Sequence[Segment], segment_index: int, frame: int, fps: float,
-              num_frames: int, grid=None) -> list[str]:
+              num_frames: int, grid=None, shot: str | None = None) -> list[str]:
     """The HUD's text lines for one frame (a "?" state when the index has no segment);
     with a beat grid (``sequencer.music.grid.BeatGrid``: the plan's music) the time line
-    also shows ``bar.beat``."""
+    also shows ``bar.beat``; with a ``shot`` (the camera track's shot name, 'close on
+    head') a last line shows it."""
     seg = segments[segment_index] if 0 <= segment_index < len(segments) else None
     if seg is None:
         lines = ["?"]
@@ -47,6 +49,8 @@ def hud_lines(segments: Sequence[Segment], segment_index: int, frame: int, fps: 
             lines.append("  ".join(bits))
     bar = "" if grid is None else f"   bar {grid.label(frame / fps)}"
     lines.append(f"t {_fmt_time(frame / fps)}{bar}   frame {frame}/{max(num_frames - 1, 0)}")
+    if shot:
+        lines.append(f"camera: {shot}")
     return lines
 
 
@@ -105,11 +109,14 @@ class Overlay:
     finish(k, rgba, premultiplied=True) -> (H, W, 3) uint8 for timeline frame k: pyrender
         gives premultiplied RGBA, Blender straight-alpha RGBA (premultiplied=False)
     lines(k) -> the HUD's lines for frame k (the contact sheet draws them on its tiles)
+    camera : the render's camera path (``camera.CameraPath``); when it has shots, the HUD
+        names each frame's shot
     """
 
-    def __init__(self, timeline, size, hud: bool):
+    def __init__(self, timeline, size, hud: bool, camera=None):
         from sequencer.render.scene import background_gradient
         self.timeline = timeline
+        self.camera = camera          # a camera.CameraPath: its shots' names on the HUD
         self.hud = bool(hud)
         self.bg = background_gradient(int(size[0]), int(size[1]))
         self.segment = np.asarray(timeline.segment)
@@ -117,8 +124,10 @@ class Overlay:
 
     def lines(self, k: int) -> list[str]:
         tl = self.timeline
+        cam = self.camera
+        shot = None if cam is None or cam.shot is None else cam.labels[int(cam.shot[k])]
         return hud_lines(tl.plan.segments, int(self.segment[k]), int(k), tl.fps, tl.num_frames,
-                         self.grid)
+                         self.grid, shot)
 
     def finish(self, k: int, rgba: np.ndarray, premultiplied: bool = True) -> np.ndarray:
         from sequencer.render.scene import composite_over

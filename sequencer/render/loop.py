@@ -27,7 +27,7 @@ from sequencer.core.files import atomic_write
 from sequencer.core.interrupt import check as check_interrupt
 from sequencer.core.interrupt import deferred as deferred_interrupt
 from sequencer.core.kinematics import forward_kinematics
-from sequencer.render.camera import camera_path
+from sequencer.render.camera_track import camera_for
 from sequencer.render.front import DEFAULT_MSAA, RenderOptions, RenderReport, progress_bar
 from sequencer.render.hud import Overlay
 from sequencer.render.scene_spec import STAGE, stage_bounds
@@ -76,7 +76,7 @@ class TimelineFrames:
         self.character = character
         self.size = options.size
         pos = np.asarray(tl.positions, dtype=np.float64)
-        self.cam = camera_path(options.camera, pos, tl.fps, self.size[0] / self.size[1])
+        self.cam = camera_for(options.camera, tl, self.size[0] / self.size[1])
         stage = stage_bounds(pos[:, :, [0, 2]].reshape(-1, 2), STAGE)
         msaa = DEFAULT_MSAA if options.msaa is None else int(options.msaa)
         self.scene = DancerScene(tl.skeleton.names, stage, self.size, self.cam.yfov,
@@ -84,7 +84,7 @@ class TimelineFrames:
                                  shadows=options.shadows, msaa=msaa,
                                  float_colour=options.format == "exr" and options.still is None)
         self.scene.fit_shadow(tl.positions)
-        self.overlay = Overlay(tl, self.size, bool(options.hud))
+        self.overlay = Overlay(tl, self.size, bool(options.hud), camera=self.cam)
 
     def exr_camera(self, k: int) -> dict:
         """Frame k's camera and time attributes (sequencer.render.exr.camera_header)."""

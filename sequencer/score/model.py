@@ -102,6 +102,7 @@ class Score:
     sync_beats : ``sync beats``: every request behaves as ``on beat``
     grid       : the beat grid bars and beats refer to (sequencer.music.grid.BeatGrid), or
                  None (no music: a plain ``tempo`` keeps the constant arithmetic)
+    camera     : the camera lines (sequencer.score.camera.CameraRequest), in file order
     """
     path: str
     title: str | None = None
@@ -117,6 +118,7 @@ class Score:
     tempo_offset: float = 0.0
     sync_beats: bool = False
     grid: BeatGrid | None = None
+    camera: tuple = ()
 
     @property
     def end_frame(self) -> int | None:
@@ -139,6 +141,8 @@ class Score:
             and not self.tempo_offset else {"music": {**(self.music_json() or {}),
                                                       "tempo_offset": self.tempo_offset,
                                                       "sync_beats": self.sync_beats}}
+        if self.camera:
+            music["camera"] = [c.to_json() for c in self.camera]
         return {**music,
             "format": JSON_FORMAT, "path": self.path, "title": self.title,
             **fps_to_json(self.fps), "tempo_bpm": self.tempo_bpm, "skill": self.skill,
@@ -162,10 +166,16 @@ class Score:
                 requests=tuple(Request.from_json(r) for r in d["requests"]),
                 warnings=tuple(_diagnostic_from_json(w) for w in d.get("warnings", ())),
                 **_music_from_json(d.get("music")),
+                camera=_camera_from_json(d.get("camera", ())),
             )
         except (KeyError, TypeError, ValueError, AttributeError, AssetError) as e:
             detail = f"missing key {e}" if isinstance(e, KeyError) else str(e)
             raise ScoreError(f"malformed score JSON: {detail}") from None
+
+
+def _camera_from_json(items) -> tuple:
+    from sequencer.score.camera import CameraRequest
+    return tuple(CameraRequest.from_json(c) for c in items)
 
 
 def _music_from_json(m: Mapping[str, Any] | None) -> dict:

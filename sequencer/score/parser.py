@@ -51,6 +51,7 @@ from sequencer.score.lexer import (INT_RE, LINE_BREAK_RE, NUM_RE, WORD_RE, Curso
                                    TooManyErrors, integer, number, quoted, score_error, suggest,
                                    tokenize)
 from sequencer.score.model import Request, Score
+from sequencer.score.camera import CameraReader, default_joint_names
 from sequencer.score.requests import RequestReader
 from sequencer.score.times import TimeReader, format_time
 
@@ -69,8 +70,10 @@ class _Directive:
 class _Parser:
     def __init__(self, text: str, path: str, move_names: Collection[str],
                  group_defaults: Mapping[str, str], one_shots: Collection[str],
-                 max_speeds: Mapping[str, float]):
+                 max_speeds: Mapping[str, float], joint_names: Collection[str] = ()):
         self.path = path
+        self.joint_names = tuple(joint_names) or default_joint_names()
+        self.cameras: list = []
         self.lines = LINE_BREAK_RE.split(text)
         self.report = Report(path, self.lines)
         self.move_names = frozenset(move_names)
@@ -115,7 +118,7 @@ class _Parser:
                      warnings=tuple(diagnostics), music_path=self.music_path,
                      music_offset=self.music_offset, tempo_auto=self.tempo_auto,
                      tempo_offset=self.tempo_offset, sync_beats=self.sync_beats,
-                     grid=self.grid)
+                     grid=self.grid, camera=tuple(self.cameras))
 
     def _parse(self) -> None:
         directives: list[_Directive] = []
@@ -141,17 +144,26 @@ class _Parser:
                                self.groups, self.one_shots, self.max_speeds, self.end_s,
                                self.end_line)
         self.requests = reader.requests
+        self.cameras = reader.cameras
+        reader.camera_reader = CameraReader(self.report, self.times, self.joint_names)
         prev: tuple[float, int] | None = None  # (time, line) of the last known request
         prev_unknown = False
-        for count, (lineno, tokens) in enumerate(request_lines):
-            if count >= MAX_REQUESTS:
+        count = 0                              # move requests so far (camera lines apart)
+        for lineno, tokens in request_lines:
+            if count + len(reader.cameras) >= MAX_REQUESTS:
                 self.report.error(lineno, tokens[0].col, len(tokens[0].text),
                                   f"too many requests: a score holds at most {MAX_REQUESTS}")
                 return
             time_s = reader.read(count, lineno, tokens, prev, prev_unknown)
+            if reader.was_camera:              # a camera line: relative times skip it
+                continue
+            count += 1
             prev_unknown = time_s is None
             if time_s is not None:
                 prev = (time_s, lineno)
+        if count == 0 and not self.report.n_errors:
+            self.report.error(1, 1, 1, "the score has no requests, only camera lines: add a "
+                              "line such as '0:00 toprock'", "syntax")
 
     @staticmethod
     def _starts_like_time(tok: Token) -> bool:
@@ -170,7 +182,10 @@ class _Parser:
                         "unexpected string: only 'title' takes a quoted string", "syntax")
             return
         value = tok.value
-        if value in self.move_names or value in self.groups:
+        if value == "camera":
+            report.error(lineno, tok.col, len(value), "the camera line has no time: start the "
+                         "line with one, e.g. '0:12 camera close on head'", "syntax")
+        elif value in self.move_names or value in self.groups:
             report.error(lineno, tok.col, len(value),
                     f"the request for {quoted(value)} has no time: start the line with one, "
                     f"e.g. '0:12 {value}'", "syntax")
@@ -419,7 +434,8 @@ class _Parser:
 def parse_score(text: str, path: str = "<score>", move_names: Collection[str] | None = None,
                 group_defaults: Mapping[str, str] | None = None, *,
                 one_shots: Collection[str] | None = None,
-                max_speeds: Mapping[str, float] | None = None) -> Score:
+                max_speeds: Mapping[str, float] | None = None,
+                joint_names: Collection[str] | None = None) -> Score:
     """Parse score text into a Score.
 
     text           : the score; a leading BOM is dropped; LF, CRLF and CR line ends
@@ -429,6 +445,7 @@ def parse_score(text: str, path: str = "<score>", move_names: Collection[str] | 
     one_shots      : states that are one-shots, not loops (default BUILTIN_ONE_SHOTS);
                      'hold' on any other state is a warning
     max_speeds     : state -> highest speed; a higher 'speed' is a warning (default: none)
+    joint_names    : the joints a camera line may target (default: the generic skeleton's)
 
     Returns a Score whose ``warnings`` hold every warning. Raises ScoreError (or
     ScoreSyntaxError / UnknownMoveError when every error is of that kind) carrying
@@ -445,7 +462,7 @@ def parse_score(text: str, path: str = "<score>", move_names: Collection[str] | 
         BUILTIN_MOVES if move_names is None else move_names,
         BUILTIN_GROUP_DEFAULTS if group_defaults is None else group_defaults,
         BUILTIN_ONE_SHOTS if one_shots is None else one_shots,
-        {} if max_speeds is None else max_speeds)
+        {} if max_speeds is None else max_speeds, joint_names or ())
     return parser.run()
 
 

@@ -48,6 +48,9 @@ class RequestReader:
         self.end_s = end_s
         self.end_line = end_line
         self.requests: list[Request] = []
+        self.cameras: list = []          # score.camera.CameraRequest, in file order
+        self.camera_reader = None        # a score.camera.CameraReader (set by the parser)
+        self.was_camera = False          # the last line read was a camera line
 
     def all_moves(self) -> list[str]:
         return sorted(self.move_names | set(self.groups))
@@ -81,6 +84,10 @@ class RequestReader:
                                   "the request has no move: write one after the time, "
                                   "e.g. '0:00 toprock'", "syntax")
             return time_s
+        self.was_camera = self.camera_reader is not None and not move_tok.is_string \
+            and move_tok.value == "camera"
+        if self.was_camera:
+            return self._camera(lineno, tokens, cur, move_tok, time, time_s, time_text, prev)
         state = self._state(lineno, move_tok)
         opts = self._options(lineno, cur)
 
@@ -104,6 +111,22 @@ class RequestReader:
                 line=lineno, col=tokens[0].col,
                 length=last.end - tokens[0].col, move_col=move_tok.col,
                 source_line=printable(self.lines[lineno - 1])))
+        return time_s
+
+    def _camera(self, lineno: int, tokens: list[Token], cur: Cursor, word: Token, time: Time,
+                time_s: float | None, time_text: str, prev) -> float | None:
+        """A camera line (sequencer.score.camera): kept in ``cameras``, not a request."""
+        from sequencer.score.camera import CameraRequest
+        errors_before = self.report.n_errors
+        got = self.camera_reader.read(lineno, word, cur)
+        if time_s is not None:
+            time_s = self._check_time(lineno, time, time_s, {}, None)  # any order: by time
+        if got is not None and time_s is not None and self.report.n_errors == errors_before:
+            shot, target, transition, ease_s = got
+            self.cameras.append(CameraRequest(
+                time_s, time_to_frame(time_s, self.fps), time_text, shot, target, transition,
+                ease_s, lineno, tokens[0].col, tokens[-1].end - tokens[0].col,
+                printable(self.lines[lineno - 1])))
         return time_s
 
     def _state(self, lineno: int, move_tok: Token) -> str | None:
