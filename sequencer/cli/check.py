@@ -32,11 +32,23 @@ def _table(plan, score_warnings) -> None:
         t.add_row(f"{s.start_frame / plan.fps:7.2f}s", span, s.state,
                   s.clip, s.kind, cause, s.reason)
     out.print(t)
+    _camera(out, plan)
     _music(out, plan)
     ws = list(score_warnings) + list(plan.warnings)
     for w in ws:
         where = f"line {w.line}: " if getattr(w, "line", None) is not None else ""
         out.print(f"[yellow]warning[/yellow]: {where}{escape(printable(w.message))}", highlight=False)
+
+
+def _camera(out, plan) -> None:
+    """The camera's shots (Plan.shots): when, which, the transition and why."""
+    if not plan.shots:
+        return
+    out.print("camera:", highlight=False)
+    for s in plan.shots:
+        how = f"ease {s.ease_frames / plan.fps:.2f} s" if s.transition == "ease" else "cut"
+        out.print(f"  {s.frame / plan.fps:7.2f}s  frame {s.frame:<6} {s.label:<24} {how:<12} "
+                  f"{escape(printable(s.reason))}", highlight=False)
 
 
 def _music(out, plan) -> None:

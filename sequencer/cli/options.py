@@ -121,7 +121,7 @@ def size_option(default: str = "1280x720", even: bool = False,
                         show_default=True, help=help)
 
 
-CAMERAS = ("score", "follow", "orbit", "front", "side")  # sequencer.render.camera.CAMERA_KINDS
+CAMERAS = ("score", "follow", "orbit", "front", "side")  # sequencer.render.camera.RENDER_CAMERAS
 
 
 def camera_option(default: str = "score"):

@@ -22,14 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CameraPath", "CAMERA_KINDS", "PATH_KINDS", "camera_path", "look_at",
+__all__ = ["CameraPath", "CAMERA_KINDS", "RENDER_CAMERAS", "camera_path", "look_at",
            "gaussian_smooth", "running_max"]
 
-PATH_KINDS = ("follow", "orbit", "front", "side")
-CAMERA_KINDS = ("score",) + PATH_KINDS
+CAMERA_KINDS = ("follow", "orbit", "front", "side")
+"""The paths ``camera_path`` makes, each one camera over the whole timeline."""
+RENDER_CAMERAS = ("score",) + CAMERA_KINDS
 """What a render's ``camera`` may be: "score" (the plan's shots, the score's camera lines
-and automatic direction: sequencer.render.camera_track) or one path over the whole
-timeline (``camera_path``)."""
+and automatic direction: sequencer.render.camera_track) or one of CAMERA_KINDS."""
 
 
 @dataclass(frozen=True)
@@ -149,8 +149,8 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
     orbit     : the same framing, smoothed twice as much, turning once per orbit_period_s
     front/side: one fixed pose that frames every joint of every frame, from +Z / +X
     """
-    if kind not in PATH_KINDS:
-        raise ValueError(f"unknown camera path {kind!r} (choose from {', '.join(PATH_KINDS)})")
+    if kind not in CAMERA_KINDS:
+        raise ValueError(f"unknown camera path {kind!r} (choose from {', '.join(CAMERA_KINDS)})")
     pos = np.asarray(positions, dtype=np.float64)
     F = pos.shape[0]
     sigma = sigma_s * fps

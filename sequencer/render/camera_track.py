@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sequencer.core.shots import Shot
-from sequencer.render.camera import (CAMERA_KINDS, CameraPath, _fit_distance, camera_path,
+from sequencer.render.camera import (RENDER_CAMERAS, CameraPath, _fit_distance, camera_path,
                                      gaussian_smooth, running_max)
 
 __all__ = ["ShotStyle", "STYLES", "shot_track", "camera_for", "contact_points", "PAD_M",
@@ -208,13 +208,13 @@ def shot_track(shots, positions: np.ndarray, radius: np.ndarray, fps: float, asp
 
 def camera_for(kind: str, timeline, aspect: float) -> CameraPath:
     """The camera path a render uses: ``"score"`` the plan's shots (``shot_track``; a plan
-    without shots, such as an old timeline's, is followed), else one of camera_path's
-    fixed kinds over the whole timeline."""
-    if kind not in CAMERA_KINDS:
-        raise ValueError(f"unknown camera {kind!r} (choose from {', '.join(CAMERA_KINDS)})")
+    without shots, such as an old timeline's, gets camera_path's follow camera, as
+    before shots existed), else one of camera_path's kinds over the whole timeline."""
+    if kind not in RENDER_CAMERAS:
+        raise ValueError(f"unknown camera {kind!r} (choose from {', '.join(RENDER_CAMERAS)})")
     pos = np.asarray(timeline.positions, dtype=np.float64)
-    if kind != "score":
-        return camera_path(kind, pos, timeline.fps, aspect)
-    shots = getattr(timeline.plan, "shots", ()) or (Shot(0, "follow", source="auto"),)
+    shots = getattr(timeline.plan, "shots", ())
+    if kind != "score" or not shots:
+        return camera_path("follow" if kind == "score" else kind, pos, timeline.fps, aspect)
     return shot_track(shots, pos, timeline.skeleton.radius, float(timeline.fps), aspect,
                       timeline.skeleton.names)

@@ -37,7 +37,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from sequencer.core.errors import RenderError
-from sequencer.render.camera import CAMERA_KINDS
+from sequencer.render.camera import RENDER_CAMERAS
 from sequencer.render.frames import check_selection, check_start_number, is_contiguous
 from sequencer.render.patterns import parse_pattern
 
@@ -136,8 +136,8 @@ class RenderOptions:
     def __post_init__(self) -> None:
         if self.format not in FORMATS:
             raise RenderError(f"unknown format {self.format!r} (choose from {', '.join(FORMATS)})")
-        if self.camera not in CAMERA_KINDS:
-            raise RenderError(f"unknown camera {self.camera!r} (choose from {', '.join(CAMERA_KINDS)})")
+        if self.camera not in RENDER_CAMERAS:
+            raise RenderError(f"unknown camera {self.camera!r} (choose from {', '.join(RENDER_CAMERAS)})")
         w, h = (int(v) for v in self.size)
         object.__setattr__(self, "size", (w, h))
         if not (16 <= w <= 8192 and 16 <= h <= 8192):
