@@ -198,6 +198,16 @@ def test_every_shot_keeps_the_whole_dancer_in_frame(every_shot):
                                "close on head", "follow on palm_l"}
 
 
+@pytest.mark.parametrize("name", ["freeze_chair", "windmill"])
+def test_automatic_direction_keeps_the_whole_dancer_in_frame(name):
+    from sequencer.pipeline import timeline_for_score
+    from sequencer.render.camera_track import timeline_framing
+    tl = timeline_for_score(ROOT / "scores" / f"{name}.txt")
+    assert len(tl.plan.shots) >= 3
+    rep = timeline_framing(tl)
+    assert rep.ok, rep.describe(tl.skeleton.names)
+
+
 def test_the_in_frame_check_fails_a_camera_too_close(every_shot):
     tl, cam = every_shot, _track(every_shot)
     close = cam.poses.copy()
@@ -289,3 +299,35 @@ def test_rendered_shots_change_at_the_cuts_and_never_touch_the_frame_edge(every_
     diff = lambda i, j: np.abs(rgb[i] - rgb[j]).mean()      # noqa: E731
     f = cut.frame                                            # the picture changes at the cut
     assert diff(f - 1, f) > 4 * max(diff(f - 2, f - 1), diff(f, f + 1), 1.0)
+
+
+@pytest.mark.bpy
+def test_the_blend_has_the_shots_as_markers_and_the_track_as_camera_keys(every_shot, tmp_path):
+    pytest.importorskip("bpy")
+    import textwrap
+    from sequencer.render.blender import export_blend
+    out = tmp_path / "shots.blend"
+    export_blend(every_shot, out, size=(160, 90))
+    frames = [0, 100, 300]
+    script = textwrap.dedent("""
+        import json, sys
+        import bpy
+        bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+        sc = bpy.context.scene
+        out = {"markers": sorted([m.frame, m.name] for m in sc.timeline_markers
+                                 if m.name.startswith("camera: ")), "eye": []}
+        for f in json.loads(sys.argv[2]):
+            sc.frame_set(f)
+            out["eye"].append(list(sc.camera.matrix_world.translation))
+        print("RESULT " + json.dumps(out))
+    """)
+    r = subprocess.run([sys.executable, "-c", script, str(out), json.dumps(frames)],
+                       capture_output=True, text=True, timeout=180)
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert r.returncode == 0 and line, r.stdout[-2000:] + r.stderr[-2000:]
+    got = json.loads(line[0][len("RESULT "):])
+    cam = _track(every_shot, 160 / 90)
+    starts = [0] + [int(k) for k in np.flatnonzero(np.diff(cam.shot)) + 1]
+    assert got["markers"] == [[k, f"camera: {cam.labels[cam.shot[k]]}"] for k in starts]
+    axis = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=np.float64)  # blender = AXIS y-up
+    np.testing.assert_allclose(np.asarray(got["eye"]) @ axis, cam.poses[frames, :3, 3], atol=1e-4)

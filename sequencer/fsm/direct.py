@@ -14,10 +14,12 @@ names, so moves added to the library are directed too:
     bridges, bail and recover keep the shot they start in.
 
 With a beat grid (``tempo`` or ``music``) a change of shot is moved to the nearest bar
-line (from a quarter bar before to half a bar after, never past the next change), a new
-power move cuts to a new shot, and a passage longer than ``VARIATION_BARS`` bars cuts between two framings every
-``VARIATION_BARS`` bars, on the bar. A freeze's close-up cuts on the lock itself. Shots
-closer than ``MIN_SHOT_S`` to the next are dropped (the later one wins). Everything is a
+line (from a quarter bar before to half a bar after, never past the next change), and a
+long passage cuts between its class's two framings (``AUTO_SHOTS``) every
+``VARIATION_BARS`` bars, on the bar. A new power move after another alternates the two
+framings (with or without a grid). A freeze's close-up cuts on the lock itself. Of two
+shots closer than ``MIN_SHOT_S`` the later is kept, and a shot framed like the one
+before is dropped. Everything is a
 function of the plan and the score: the same score gives the same shots.
 """
 from __future__ import annotations

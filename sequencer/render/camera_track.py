@@ -36,8 +36,8 @@ from sequencer.core.shots import Shot
 from sequencer.render.camera import (RENDER_CAMERAS, CameraPath, _fit_distance, camera_path,
                                      gaussian_smooth, running_max)
 
-__all__ = ["ShotStyle", "STYLES", "shot_track", "camera_for", "contact_points", "PAD_M",
-           "FIT_MARGIN", "YFOV"]
+__all__ = ["ShotStyle", "STYLES", "shot_track", "camera_for", "timeline_framing",
+           "contact_points", "PAD_M", "FIT_MARGIN", "YFOV"]
 
 YFOV = np.radians(38.0)
 PAD_M = 0.07          # the mesh beyond the joints' body radius (hands, feet, the beanie)
@@ -51,22 +51,22 @@ class ShotStyle:
     """How a shot frames: azimuth and elevation in degrees (azimuth 0 = from +Z, the way
     the rest pose faces; 90 = from +X, the dancer's left), ``slack`` (distance over the
     least that fits), ``sigma_s`` (tracking smoothness; None: locked off), ``bias``
-    (towards the target), ``orbit_s`` (seconds a turn; None: no orbit), ``low`` (the
-    look-at point's height scaled by this: a low camera)."""
+    (towards the target), ``orbit_s`` (seconds a turn; None: no orbit), ``look_cap`` (the
+    look-at point no higher than this, metres: with a level camera, a low one)."""
     azimuth: float
     elevation: float
     slack: float
     sigma_s: float | None
     bias: float = 0.0
     orbit_s: float | None = None
-    low: float = 1.0
+    look_cap: float | None = None
 
 
 STYLES = {
     "wide": ShotStyle(28.0, 12.0, 1.55, 1.0),
     "follow": ShotStyle(28.0, 11.0, 1.1, 0.6),
     "close": ShotStyle(40.0, 8.0, 1.0, 0.5, bias=0.6),
-    "low": ShotStyle(18.0, 2.0, 1.03, 0.6, bias=0.3, low=0.45),
+    "low": ShotStyle(18.0, 1.5, 1.0, 0.45, look_cap=0.5),
     "orbit": ShotStyle(28.0, 16.0, 1.12, 1.2, orbit_s=10.0),
     "front": ShotStyle(0.0, 6.0, 1.06, None),
     "side": ShotStyle(90.0, 6.0, 1.06, None),
@@ -103,7 +103,7 @@ def _frame_shot(shot: Shot, pos: np.ndarray, margin: np.ndarray, target: np.ndar
     W = pos.shape[0]
     centre = pos.mean(axis=1)
     look = centre + st.bias * (target - centre)
-    look[:, 1] = np.maximum(look[:, 1] * st.low, MIN_LOOK_Y)
+    look[:, 1] = np.clip(look[:, 1], MIN_LOOK_Y, st.look_cap or np.inf)
     el = np.radians(st.elevation)
     az = np.full(W, np.radians(st.azimuth))
     if st.orbit_s is not None:
@@ -112,7 +112,7 @@ def _frame_shot(shot: Shot, pos: np.ndarray, margin: np.ndarray, target: np.ndar
         flat = pos.reshape(-1, 3)
         c = (flat.min(axis=0) + flat.max(axis=0)) / 2.0
         c = c + st.bias * (target.mean(axis=0) - c)
-        c[1] = max(c[1] * st.low, MIN_LOOK_Y)
+        c[1] = min(max(c[1], MIN_LOOK_Y), st.look_cap or np.inf)
         look = np.tile(c, (W, 1))
         need = _fit_distance(pos, look, az, el, yfov_fit, aspect, margin)
         dist = np.full(W, need.max() * st.slack)
@@ -218,3 +218,13 @@ def camera_for(kind: str, timeline, aspect: float) -> CameraPath:
         return camera_path("follow" if kind == "score" else kind, pos, timeline.fps, aspect)
     return shot_track(shots, pos, timeline.skeleton.radius, float(timeline.fps), aspect,
                       timeline.skeleton.names)
+
+
+def timeline_framing(timeline, camera: str = "score", aspect: float = 16 / 9):
+    """Does the render's camera keep the whole dancer in frame on every frame? The
+    ``sequencer.checks.framing`` report of ``camera_for(camera, timeline, aspect)`` over the
+    timeline's joints (``report.ok``, ``report.describe(names)``)."""
+    from sequencer.checks.framing import framing
+    cam = camera_for(camera, timeline, aspect)
+    return framing(timeline.positions, timeline.skeleton.radius, cam.poses, cam.yfov, aspect,
+                   znear=cam.znear)
