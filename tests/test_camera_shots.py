@@ -331,3 +331,11 @@ def test_the_blend_has_the_shots_as_markers_and_the_track_as_camera_keys(every_s
     assert got["markers"] == [[k, f"camera: {cam.labels[cam.shot[k]]}"] for k in starts]
     axis = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=np.float64)  # blender = AXIS y-up
     np.testing.assert_allclose(np.asarray(got["eye"]) @ axis, cam.poses[frames, :3, 3], atol=1e-4)
+
+
+def test_a_saved_timeline_keeps_its_shots(every_shot, tmp_path):
+    from sequencer.core.timeline import load_timeline, save_timeline
+    save_timeline(every_shot, tmp_path / "t.npz")
+    back = load_timeline(tmp_path / "t.npz")
+    assert back.plan.shots == every_shot.plan.shots
+    np.testing.assert_array_equal(_track(back).poses, _track(every_shot).poses)

@@ -19,7 +19,7 @@ from typing import Collection
 
 from sequencer.core.shots import SHOT_KINDS, TARGET_WORDS
 from sequencer.score.lexer import Cursor, Report, Token, quoted, suggest
-from sequencer.score.times import TimeReader, format_time
+from sequencer.score.times import TimeReader
 
 __all__ = ["CameraRequest", "CameraReader", "CAMERA_WORD", "AUTO", "default_joint_names"]
 
@@ -154,17 +154,6 @@ class CameraReader:
         return None
 
     def _ease(self, lineno: int, ease: Token, cur: Cursor) -> float | None:
-        report = self.report
-        length = self.times.length(lineno, cur.next(), cur, "'ease'", missing_col=ease.end)
-        if length is None or length.seconds is None:
-            return None
-        if length.seconds <= 0:
-            report.error(lineno, length.col, length.length, "'ease' needs a length above zero "
-                         "(for no move at all, write 'cut')")
-            return None
-        if length.seconds > MAX_EASE_S:
-            report.error(lineno, length.col, length.length,
-                         f"'ease' {format_time(length.seconds)} is longer than a camera move may "
-                         f"be ({MAX_EASE_S:g} s)")
-            return None
-        return length.seconds
+        return self.times.positive_length(lineno, cur.next(), cur, "'ease'", ease.end,
+                                          MAX_EASE_S, f"a camera move may be ({MAX_EASE_S:g} s)",
+                                          " (for no move at all, write 'cut')")

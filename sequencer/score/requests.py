@@ -263,18 +263,9 @@ class RequestReader:
                 return None
             return True
         if name in ("for", "hold"):
-            length = self.times.length(lineno, cur.next(), cur, f"'{name}'", missing_col=tok.end)
-            if length is None or length.seconds is None:
-                return None
-            if length.seconds <= 0:
-                report.error(lineno, length.col, length.length, f"'{name}' needs a length above zero")
-                return None
-            if length.seconds > MAX_DURATION_S:
-                report.error(lineno, length.col, length.length,
-                        f"'{name}' {format_time(length.seconds)} is longer than the longest "
-                        f"score allowed ({format_time(MAX_DURATION_S)})")
-                return None
-            return length.seconds
+            return self.times.positive_length(
+                lineno, cur.next(), cur, f"'{name}'", tok.end, MAX_DURATION_S,
+                f"the longest score allowed ({format_time(MAX_DURATION_S)})")
         # x and speed take a number, attached ('x3', '@1.3') or in the next token
         attached = tok.value[1:] if tok.value not in OPTIONS else ""
         if attached:

@@ -274,3 +274,22 @@ class TimeReader:
             beats = number(value) * BEAT_UNITS[unit.value]
             return Time(self._beats_to_s(beats), tok.col, unit.end)
         return self._simple_time(lineno, tok, "length")
+
+    def positive_length(self, lineno: int, tok: Token | None, cur: Cursor, what: str,
+                        missing_col: int, limit_s: float, too_long: str,
+                        zero_hint: str = "") -> float | None:
+        """A LENGTH (``length``) above zero and at most ``limit_s`` seconds, in seconds, or
+        None (reported). ``too_long`` is the end of the message for a length past the
+        limit ("longer than ..."); ``zero_hint`` is added to the one for zero."""
+        length = self.length(lineno, tok, cur, what, missing_col=missing_col)
+        if length is None or length.seconds is None:
+            return None
+        if length.seconds <= 0:
+            self.report.error(lineno, length.col, length.length,
+                              f"{what} needs a length above zero{zero_hint}")
+            return None
+        if length.seconds > limit_s:
+            self.report.error(lineno, length.col, length.length,
+                              f"{what} {format_time(length.seconds)} is longer than {too_long}")
+            return None
+        return length.seconds
