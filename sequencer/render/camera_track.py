@@ -62,15 +62,15 @@ class ShotStyle:
     look_cap: float | None = None
 
 
-STYLES = {
-    "wide": ShotStyle(28.0, 12.0, 1.55, 1.0),
-    "follow": ShotStyle(28.0, 11.0, 1.1, 0.6),
+STYLES = {       # bias only matters for a target other than the body (its centroid)
+    "wide": ShotStyle(28.0, 12.0, 1.55, 1.0, bias=0.3),
+    "follow": ShotStyle(28.0, 11.0, 1.1, 0.6, bias=0.5),
     "close": ShotStyle(40.0, 8.0, 1.0, 0.5, bias=0.6),
-    "low": ShotStyle(18.0, 1.5, 1.0, 0.45, look_cap=0.5),
-    "orbit": ShotStyle(28.0, 16.0, 1.12, 1.2, orbit_s=10.0),
-    "front": ShotStyle(0.0, 6.0, 1.06, None),
-    "side": ShotStyle(90.0, 6.0, 1.06, None),
-    "top": ShotStyle(28.0, 76.0, 1.08, None),
+    "low": ShotStyle(18.0, 1.5, 1.0, 0.45, bias=0.5, look_cap=0.5),
+    "orbit": ShotStyle(28.0, 16.0, 1.12, 1.2, bias=0.4, orbit_s=10.0),
+    "front": ShotStyle(0.0, 6.0, 1.06, None, bias=0.4),
+    "side": ShotStyle(90.0, 6.0, 1.06, None, bias=0.4),
+    "top": ShotStyle(28.0, 76.0, 1.08, None, bias=0.4),
 }
 
 
