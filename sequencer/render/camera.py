@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CameraPath", "CAMERA_KINDS", "RENDER_CAMERAS", "camera_path", "look_at",
-           "gaussian_smooth", "running_max"]
+__all__ = ["CameraPath", "CAMERA_KINDS", "RENDER_CAMERAS", "camera_path", "fit_distance",
+           "look_at", "gaussian_smooth", "running_max"]
 
 CAMERA_KINDS = ("follow", "orbit", "front", "side")
 """The paths ``camera_path`` makes, each one camera over the whole timeline."""
@@ -117,11 +117,11 @@ def _view_axes(azimuth: np.ndarray, elevation: float):
     return right, up, w
 
 
-def _fit_distance(pos: np.ndarray, target: np.ndarray, azimuth: np.ndarray, elevation: float,
-                  yfov: float, aspect: float, margin_m: float) -> np.ndarray:
-    """The smallest distance per frame at which every joint (grown by margin_m) is inside
-    the frustum: a joint at depth offset w towards the camera and lateral offset x is in
-    view when d >= w + |x| / tan(half fov)."""
+def fit_distance(pos: np.ndarray, target: np.ndarray, azimuth: np.ndarray, elevation: float,
+                 yfov: float, aspect: float, margin_m) -> np.ndarray:
+    """The smallest distance per frame at which every joint (grown by margin_m: a number,
+    or (J,) one per joint) is inside the frustum: a joint at depth offset w towards the
+    camera and lateral offset x is in view when d >= w + |x| / tan(half fov)."""
     right, up, back = _view_axes(azimuth, elevation)
     o = pos - target[:, None, :]
     x = np.abs(np.einsum("fjc,fc->fj", o, right)) + margin_m
@@ -163,7 +163,7 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
         else:
             az = azimuth + 2.0 * np.pi * np.arange(F) / (orbit_period_s * fps)
             el = np.radians(16.0)
-        need = _fit_distance(pos, target, az, el, yfov, aspect, margin_m)
+        need = fit_distance(pos, target, az, el, yfov, aspect, margin_m)
         # spread, then smooth: the smoothed distance is never below any frame's need
         h = max(1, int(np.ceil(3.0 * sig)))
         dist = gaussian_smooth(running_max(need, h), sig)
@@ -173,7 +173,7 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
         target = np.tile(c, (F, 1))
         az = np.full(F, 0.0 if kind == "front" else np.pi / 2.0)
         el = np.radians(6.0)
-        need = _fit_distance(pos, target, az, el, yfov, aspect, margin_m)
+        need = fit_distance(pos, target, az, el, yfov, aspect, margin_m)
         dist = np.full(F, need.max())
     dist = np.maximum(dist, min_distance_m)
     eye = target + dist[:, None] * _direction(az, el)

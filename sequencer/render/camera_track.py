@@ -16,7 +16,7 @@ on its own over its frames (and the ease into the next shot):
    look-at point is at least 0.1 m up).
 3. The distance: per frame the least at which every joint, as a sphere of its body
    radius plus ``PAD_M``, lies inside the frame shrunk by ``FIT_MARGIN``
-   (``camera._fit_distance``); spread by a running maximum and smoothed like the look-at
+   (``camera.fit_distance``); spread by a running maximum and smoothed like the look-at
    point (so never below a frame's need), then scaled by the shot's ``slack`` (a wide
    shot stands further back) and never below the frame's need.
 
@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sequencer.core.shots import Shot
-from sequencer.render.camera import (RENDER_CAMERAS, CameraPath, _fit_distance, camera_path,
+from sequencer.render.camera import (RENDER_CAMERAS, CameraPath, fit_distance, camera_path,
                                      gaussian_smooth, running_max)
 
 __all__ = ["ShotStyle", "STYLES", "shot_track", "camera_for", "timeline_framing",
@@ -114,12 +114,12 @@ def _frame_shot(shot: Shot, pos: np.ndarray, margin: np.ndarray, target: np.ndar
         c = c + st.bias * (target.mean(axis=0) - c)
         c[1] = min(max(c[1], MIN_LOOK_Y), st.look_cap or np.inf)
         look = np.tile(c, (W, 1))
-        need = _fit_distance(pos, look, az, el, yfov_fit, aspect, margin)
+        need = fit_distance(pos, look, az, el, yfov_fit, aspect, margin)
         dist = np.full(W, need.max() * st.slack)
     else:
         sig = st.sigma_s * fps
         look = gaussian_smooth(look, sig)
-        need = _fit_distance(pos, look, az, el, yfov_fit, aspect, margin)
+        need = fit_distance(pos, look, az, el, yfov_fit, aspect, margin)
         h = max(1, int(np.ceil(3.0 * sig)))
         dist = np.maximum(gaussian_smooth(running_max(need, h), sig) * st.slack, need)
     return _Raw(look, az, el, np.maximum(dist, MIN_DISTANCE_M))
@@ -191,7 +191,7 @@ def shot_track(shots, positions: np.ndarray, radius: np.ndarray, fps: float, asp
             az[a:a + ease] = p_raw.az[pa] + u[:, 0] * turn
             el[a:a + ease] = (1 - u[:, 0]) * p_raw.el + u[:, 0] * raw.el
             blend = (1 - u[:, 0]) * p_raw.dist[pa] + u[:, 0] * raw.dist[:ease]
-            need = np.array([_fit_distance(pos[a + q:a + q + 1], look[a + q:a + q + 1],
+            need = np.array([fit_distance(pos[a + q:a + q + 1], look[a + q:a + q + 1],
                                            az[a + q:a + q + 1], el[a + q], yfov_fit, aspect,
                                            margin)[0] for q in k])
             dist[a:a + ease] = np.maximum(blend, need)
