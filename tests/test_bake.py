@@ -275,7 +275,10 @@ def test_the_old_timeline_has_the_plan_its_score_resolves_to_today():
     library = library_for()
     pl = plan_for(score_for(GOLDEN / "timeline_v1.txt", library), library)
     old = load_timeline(V1)
-    assert pl == old.plan
+    # the camera's shots (Plan.shots, issue 21) came later: the old file has none
+    from dataclasses import replace
+    assert old.plan.shots == () and pl.shots
+    assert replace(pl, shots=()) == old.plan
     tl = timeline_for_plan(pl, library)
     np.testing.assert_array_equal(tl.segment, old.segment)
     assert tl.positions.shape == old.positions.shape
