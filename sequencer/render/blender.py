@@ -6,8 +6,8 @@ runs in a child process (``sequencer/render/bpy_worker.py``, see its docstring f
 axis and rotation conversion). The parent
 
 1. describes the scene as plain data from the same GL-free modules the pyrender path
-   uses: the camera path (``camera.camera_path``), the skinned character (the same mesh,
-   vertex colours and four weights a vertex as pyrender draws,
+   uses: the camera path (``camera_track.camera_for``: the plan's shots), the skinned
+   character (the same mesh, vertex colours and four weights a vertex as pyrender draws,
    ``sequencer.character.bpy_arrays``; the worker binds it to a real armature with
    weighted vertex groups and dual-quaternion deformation), the stage mat
    and its lights (``scene_spec.STAGE``, ``stage_bounds`` and the pyrender scene's
@@ -475,8 +475,8 @@ def export_blend(timeline, path, size=(1280, 720), camera: str = "score", sample
     camera path (action "camera_path": the plan's shots by default, one key a frame), the
     three sun lights, the stage mat, a world (ambient light; the camera sees the backdrop
     gradient), a marker at every segment start named for the state (or 'state (limit:
-    X)') and one at every shot's first frame ('camera: close on head'), and Cycles set up (CPU, samples,
-    denoising, Standard view transform). ``rig``: a user character (rig.Character,
+    X)') and one at every shot's first frame ('camera: close on head'), and Cycles set up
+    (CPU, samples, denoising, Standard view transform). ``rig``: a user character (rig.Character,
     ``--character``): the armature is then its own rig (its joints and bind pose) with
     its mesh and weights, and the action the timeline retargeted onto it (contact IK
     included).
