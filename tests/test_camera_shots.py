@@ -339,3 +339,14 @@ def test_a_saved_timeline_keeps_its_shots(every_shot, tmp_path):
     back = load_timeline(tmp_path / "t.npz")
     assert back.plan.shots == every_shot.plan.shots
     np.testing.assert_array_equal(_track(back).poses, _track(every_shot).poses)
+
+
+def test_a_plan_shot_on_a_joint_the_skeleton_lacks_is_a_render_error(every_shot):
+    from dataclasses import replace
+    from sequencer.core.errors import RenderError
+    shots = (Shot(0, "wide"), Shot(30, "close", "elbow"), Shot(60, "side", "head", "ease", 20))
+    with pytest.raises(RenderError, match="no joint 'elbow'"):
+        _track(replace(every_shot, plan=replace(every_shot.plan, shots=shots)))
+    shots = (shots[0], shots[1], Shot(30, "top"), shots[2])            # two at frame 30: the last
+    cam = _track(replace(every_shot, plan=replace(every_shot.plan, shots=shots)))
+    assert cam.labels == ("wide", "top", "side on head")

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sequencer.core.errors import RenderError
 from sequencer.core.shots import Shot
 from sequencer.render.camera import (RENDER_CAMERAS, CameraPath, fit_distance, camera_path,
                                      gaussian_smooth, running_max)
@@ -135,7 +136,8 @@ def _targets(shots, pos: np.ndarray, radius: np.ndarray, names, fps: float) -> d
         elif s.target in names:
             out[s.target] = pos[:, list(names).index(s.target)]
         else:
-            raise ValueError(f"shot {s.label!r}: the skeleton has no joint {s.target!r}")
+            raise RenderError(f"the plan's shot {s.label!r} at frame {s.frame}: the skeleton "
+                              f"has no joint {s.target!r}")
     return out
 
 
@@ -155,11 +157,13 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
 
 def shot_track(shots, positions: np.ndarray, radius: np.ndarray, fps: float, aspect: float,
                names=(), yfov: float = YFOV) -> CameraPath:
-    """The camera of every frame for a plan's shots (sorted by frame; the first is taken
-    to start at frame 0). positions (F, J, 3), radius (J,), names the joint names."""
+    """The camera of every frame for a plan's shots (by frame, the last of two at one frame
+    kept; the first is taken to start at frame 0). positions (F, J, 3), radius (J,), names
+    the joint names; a shot on a joint not among them is a RenderError."""
     pos = np.asarray(positions, dtype=np.float64)
     F = pos.shape[0]
-    shots = sorted(shots, key=lambda s: s.frame) or [Shot(0, "follow", source="auto")]
+    by_frame = {max(int(s.frame), 0): s for s in sorted(shots, key=lambda s: s.frame)}
+    shots = [by_frame[f] for f in sorted(by_frame)] or [Shot(0, "follow", source="auto")]
     margin = np.asarray(radius, dtype=np.float64) + PAD_M
     yfov_fit = 2.0 * np.arctan(np.tan(yfov / 2.0) * (1.0 - FIT_MARGIN))
     targets = _targets(shots, pos, np.asarray(radius, dtype=np.float64), names, fps)
