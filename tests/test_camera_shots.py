@@ -350,3 +350,13 @@ def test_a_plan_shot_on_a_joint_the_skeleton_lacks_is_a_render_error(every_shot)
     shots = (shots[0], shots[1], Shot(30, "top"), shots[2])            # two at frame 30: the last
     cam = _track(replace(every_shot, plan=replace(every_shot.plan, shots=shots)))
     assert cam.labels == ("wide", "top", "side on head")
+
+
+def test_a_long_passage_cuts_between_two_framings_every_four_bars(library):
+    from sequencer.fsm import resolve
+    sc = parse_score("tempo 120\nend 0:24\n0:00 toprock\n", "<s>", library.requestable_names,
+                     library.group_defaults, one_shots=library.one_shots)
+    shots = resolve(sc, library).shots
+    bar = 60                                                   # frames at 120 bpm, 30 fps
+    assert [s.shot for s in shots] == ["wide", "front", "wide"]
+    assert [s.frame for s in shots] == [0, 4 * bar, 8 * bar]    # none in the last 2 bars
