@@ -32,6 +32,7 @@ def _table(plan, score_warnings) -> None:
         t.add_row(f"{s.start_frame / plan.fps:7.2f}s", span, s.state,
                   s.clip, s.kind, cause, s.reason)
     out.print(t)
+    _camera(out, plan)
     _music(out, plan)
     _overlays(out, plan)
     ws = list(score_warnings) + list(plan.warnings)
@@ -60,6 +61,17 @@ def _overlays(out, plan) -> None:
             out.print(f"{kind}: {escape(printable(name))} (line {r['line']}) frames {a}-{b - 1} "
                       f"({a / fps:.2f}-{b / fps:.2f} s), ease {r['ease_in_frames']}/"
                       f"{r['ease_out_frames']} frames{escape(extra)}", highlight=False)
+
+
+def _camera(out, plan) -> None:
+    """The camera's shots (Plan.shots): when, which, the transition and why."""
+    if not plan.shots:
+        return
+    out.print("camera:", highlight=False)
+    for s in plan.shots:
+        how = f"ease {s.ease_frames / plan.fps:.2f} s" if s.transition == "ease" else "cut"
+        out.print(f"  {s.frame / plan.fps:7.2f}s  frame {s.frame:<6} {s.label:<24} {how:<12} "
+                  f"{escape(printable(s.reason))}", highlight=False)
 
 
 def _music(out, plan) -> None:

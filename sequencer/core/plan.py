@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from sequencer.core.files import atomic_write
+from sequencer.core.shots import Shot
 
 __all__ = ["Segment", "RequestResult", "PlanWarning", "Plan", "save_plan", "load_plan"]
 
@@ -139,6 +140,8 @@ class Plan:
     layers   : one dict per layer blended over the moves (sequencer.fsm.overlays; keys in
                docs/fsm.md), in score order; the baker adds ``held_off`` (bake/overlays.py)
     looks    : one dict per ``look at`` (the same way)
+    shots    : the camera's shots (sequencer.core.shots.Shot), by frame: the score's camera
+               lines and the automatic direction (sequencer.fsm.direct); JSON key "camera"
     """
     fps: int
     frames: int
@@ -154,6 +157,7 @@ class Plan:
     accents: tuple[dict, ...] = ()
     layers: tuple[dict, ...] = ()
     looks: tuple[dict, ...] = ()
+    shots: tuple[Shot, ...] = ()
 
     def to_json(self) -> dict:
         # music and accents only when there are some: a plan without music is the same
@@ -167,6 +171,8 @@ class Plan:
             extra["layers"] = [dict(x) for x in self.layers]
         if self.looks:
             extra["looks"] = [dict(x) for x in self.looks]
+        if self.shots:
+            extra["camera"] = [s.to_json() for s in self.shots]
         from sequencer.core.rate import fps_to_json
         if "fps_rational" in fps_to_json(self.fps):  # an NTSC rate: exactly, beside "fps"
             extra["fps_rational"] = fps_to_json(self.fps)["fps_rational"]
@@ -208,7 +214,8 @@ class Plan:
                    tuple(d.get("fatigue", [])), tuple(d.get("trace", [])),
                    str(d.get("mode", "arrive")), float(d.get("skill", 1.0)), d.get("title"),
                    d.get("music"), tuple(d.get("accents", ())),
-                   tuple(d.get("layers", ())), tuple(d.get("looks", ())))
+                   tuple(d.get("layers", ())), tuple(d.get("looks", ())),
+                   tuple(Shot.from_json(s) for s in d.get("camera", ())))
 
 
 def save_plan(plan: Plan, path: str | Path) -> None:

@@ -1,4 +1,5 @@
-"""Camera paths over a whole timeline (numpy only): follow, orbit, front and side.
+"""Camera paths over a whole timeline (numpy only): follow, orbit, front and side (the
+director's shots, ``camera "score"``, are sequencer.render.camera_track's, framed the same way).
 
 Every path is computed at once from the timeline's world joint positions, so smoothing
 is zero-phase (a Gaussian applied forwards and backwards in time: no lag) and the
@@ -21,21 +22,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CameraPath", "CAMERA_KINDS", "camera_path", "look_at", "gaussian_smooth",
-           "running_max"]
+__all__ = ["CameraPath", "CAMERA_KINDS", "RENDER_CAMERAS", "camera_path", "fit_distance",
+           "look_at", "gaussian_smooth", "running_max"]
 
 CAMERA_KINDS = ("follow", "orbit", "front", "side")
+"""The paths ``camera_path`` makes, each one camera over the whole timeline."""
+RENDER_CAMERAS = ("score",) + CAMERA_KINDS
+"""What a render's ``camera`` may be: "score" (the plan's shots, the score's camera lines
+and automatic direction: sequencer.render.camera_track) or one of CAMERA_KINDS."""
 
 
 @dataclass(frozen=True)
 class CameraPath:
     """poses : (F, 4, 4) float64 camera-to-world; yfov : radians; znear, zfar : metres;
-    target : (F, 3) the point looked at."""
+    target : (F, 3) the point looked at; shot : (F,) the index of each frame's shot in
+    ``labels`` (the shots' names, for the HUD and the .blend markers), or None for a
+    path with no shots."""
     poses: np.ndarray
     yfov: float
     znear: float
     zfar: float
     target: np.ndarray
+    shot: np.ndarray | None = None
+    labels: tuple = ()
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up=(0.0, 1.0, 0.0)) -> np.ndarray:
@@ -108,11 +117,11 @@ def _view_axes(azimuth: np.ndarray, elevation: float):
     return right, up, w
 
 
-def _fit_distance(pos: np.ndarray, target: np.ndarray, azimuth: np.ndarray, elevation: float,
-                  yfov: float, aspect: float, margin_m: float) -> np.ndarray:
-    """The smallest distance per frame at which every joint (grown by margin_m) is inside
-    the frustum: a joint at depth offset w towards the camera and lateral offset x is in
-    view when d >= w + |x| / tan(half fov)."""
+def fit_distance(pos: np.ndarray, target: np.ndarray, azimuth: np.ndarray, elevation: float,
+                 yfov: float, aspect: float, margin_m) -> np.ndarray:
+    """The smallest distance per frame at which every joint (grown by margin_m: a number,
+    or (J,) one per joint) is inside the frustum: a joint at depth offset w towards the
+    camera and lateral offset x is in view when d >= w + |x| / tan(half fov)."""
     right, up, back = _view_axes(azimuth, elevation)
     o = pos - target[:, None, :]
     x = np.abs(np.einsum("fjc,fc->fj", o, right)) + margin_m
@@ -141,7 +150,7 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
     front/side: one fixed pose that frames every joint of every frame, from +Z / +X
     """
     if kind not in CAMERA_KINDS:
-        raise ValueError(f"unknown camera {kind!r} (choose from {', '.join(CAMERA_KINDS)})")
+        raise ValueError(f"unknown camera path {kind!r} (choose from {', '.join(CAMERA_KINDS)})")
     pos = np.asarray(positions, dtype=np.float64)
     F = pos.shape[0]
     sigma = sigma_s * fps
@@ -154,7 +163,7 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
         else:
             az = azimuth + 2.0 * np.pi * np.arange(F) / (orbit_period_s * fps)
             el = np.radians(16.0)
-        need = _fit_distance(pos, target, az, el, yfov, aspect, margin_m)
+        need = fit_distance(pos, target, az, el, yfov, aspect, margin_m)
         # spread, then smooth: the smoothed distance is never below any frame's need
         h = max(1, int(np.ceil(3.0 * sig)))
         dist = gaussian_smooth(running_max(need, h), sig)
@@ -164,7 +173,7 @@ def camera_path(kind: str, positions: np.ndarray, fps: float, aspect: float,
         target = np.tile(c, (F, 1))
         az = np.full(F, 0.0 if kind == "front" else np.pi / 2.0)
         el = np.radians(6.0)
-        need = _fit_distance(pos, target, az, el, yfov, aspect, margin_m)
+        need = fit_distance(pos, target, az, el, yfov, aspect, margin_m)
         dist = np.full(F, need.max())
     dist = np.maximum(dist, min_distance_m)
     eye = target + dist[:, None] * _direction(az, el)

@@ -37,7 +37,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from sequencer.core.errors import RenderError
-from sequencer.render.camera import CAMERA_KINDS
+from sequencer.render.camera import RENDER_CAMERAS
 from sequencer.render.frames import check_selection, check_start_number, is_contiguous
 from sequencer.render.patterns import parse_pattern
 
@@ -92,7 +92,9 @@ class RenderOptions:
     start_number : sequences: frame k is written as file number k + start_number
     segment    : mp4: one closed GOP over the whole file and no B-frames, so that files
                  rendered apart join without re-encoding (the render farm's segments)
-    camera     : "follow" | "orbit" | "front" | "side" (sequencer.render.camera)
+    camera     : "score" (the plan's shots: the score's camera lines and automatic
+                 direction, sequencer.render.camera_track) | "follow" | "orbit" | "front" |
+                 "side" (one path over the whole timeline, sequencer.render.camera)
     hud        : the text overlay; None means on for mp4 only; never on exr
     shadows    : the key light's shadow map (pyrender)
     msaa       : pyrender multisamples per pixel (0, 2, 4, 8); None means 0 for video and
@@ -114,7 +116,7 @@ class RenderOptions:
     format: str = "mp4"
     size: tuple[int, int] = (1280, 720)
     frames: tuple[int, int] | None = None
-    camera: str = "follow"
+    camera: str = "score"
     hud: bool | None = None
     shadows: bool = True
     msaa: int | None = None
@@ -134,8 +136,8 @@ class RenderOptions:
     def __post_init__(self) -> None:
         if self.format not in FORMATS:
             raise RenderError(f"unknown format {self.format!r} (choose from {', '.join(FORMATS)})")
-        if self.camera not in CAMERA_KINDS:
-            raise RenderError(f"unknown camera {self.camera!r} (choose from {', '.join(CAMERA_KINDS)})")
+        if self.camera not in RENDER_CAMERAS:
+            raise RenderError(f"unknown camera {self.camera!r} (choose from {', '.join(RENDER_CAMERAS)})")
         w, h = (int(v) for v in self.size)
         object.__setattr__(self, "size", (w, h))
         if not (16 <= w <= 8192 and 16 <= h <= 8192):

@@ -102,6 +102,7 @@ class Score:
     sync_beats : ``sync beats``: every request behaves as ``on beat``
     grid       : the beat grid bars and beats refer to (sequencer.music.grid.BeatGrid), or
                  None (no music: a plain ``tempo`` keeps the constant arithmetic)
+    camera     : the camera lines (sequencer.score.camera.CameraRequest), in file order
     """
     path: str
     title: str | None = None
@@ -118,6 +119,7 @@ class Score:
     sync_beats: bool = False
     grid: BeatGrid | None = None
     overlays: tuple = ()   # layers and looks (sequencer.score.overlays.Overlay), file order
+    camera: tuple = ()
 
     @property
     def end_frame(self) -> int | None:
@@ -142,6 +144,8 @@ class Score:
                                                       "sync_beats": self.sync_beats}}
         if self.overlays:
             music["overlays"] = [o.to_json() for o in self.overlays]
+        if self.camera:
+            music["camera"] = [c.to_json() for c in self.camera]
         return {**music,
             "format": JSON_FORMAT, "path": self.path, "title": self.title,
             **fps_to_json(self.fps), "tempo_bpm": self.tempo_bpm, "skill": self.skill,
@@ -166,6 +170,7 @@ class Score:
                 warnings=tuple(_diagnostic_from_json(w) for w in d.get("warnings", ())),
                 **_music_from_json(d.get("music")),
                 overlays=_overlays_from_json(d.get("overlays", ())),
+                camera=_camera_from_json(d.get("camera", ())),
             )
         except (KeyError, TypeError, ValueError, AttributeError, AssetError) as e:
             detail = f"missing key {e}" if isinstance(e, KeyError) else str(e)
@@ -175,6 +180,11 @@ class Score:
 def _overlays_from_json(rows) -> tuple:
     from sequencer.score.overlays import Overlay
     return tuple(Overlay.from_json(r) for r in rows)
+
+
+def _camera_from_json(items) -> tuple:
+    from sequencer.score.camera import CameraRequest
+    return tuple(CameraRequest.from_json(c) for c in items)
 
 
 def _music_from_json(m: Mapping[str, Any] | None) -> dict:

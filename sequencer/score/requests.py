@@ -52,6 +52,9 @@ class RequestReader:
         from sequencer.score.overlays import BUILTIN_LAYERS
         self.layer_names = frozenset(BUILTIN_LAYERS if layer_names is None else layer_names)
         self.overlays: list = []
+        self.cameras: list = []          # score.camera.CameraRequest, in file order
+        self.camera_reader = None        # a score.camera.CameraReader (set by the parser)
+        self.was_camera = False          # the last line read was a camera line
 
     def all_moves(self) -> list[str]:
         return sorted(self.move_names | set(self.groups))
@@ -85,6 +88,10 @@ class RequestReader:
                                   "the request has no move: write one after the time, "
                                   "e.g. '0:00 toprock'", "syntax")
             return time_s
+        self.was_camera = self.camera_reader is not None and not move_tok.is_string \
+            and move_tok.value == "camera"
+        if self.was_camera:
+            return self._camera(lineno, tokens, cur, move_tok, time, time_s, time_text, prev)
         from sequencer.score import overlays
         if overlays.is_overlay_line(move_tok, self.move_names, self.groups):
             return overlays.read_overlay_line(self, lineno, cur, move_tok, time, time_s, prev)
@@ -114,6 +121,22 @@ class RequestReader:
             if _opt(opts, "with") is not None:
                 from sequencer.score.overlays import with_overlay
                 self.overlays.append(with_overlay(self, lineno, index, _opt(opts, "with")))
+        return time_s
+
+    def _camera(self, lineno: int, tokens: list[Token], cur: Cursor, word: Token, time: Time,
+                time_s: float | None, time_text: str, prev) -> float | None:
+        """A camera line (sequencer.score.camera): kept in ``cameras``, not a request."""
+        from sequencer.score.camera import CameraRequest
+        errors_before = self.report.n_errors
+        got = self.camera_reader.read(lineno, word, cur)
+        if time_s is not None:
+            time_s = self._check_time(lineno, time, time_s, {}, None)  # any order: by time
+        if got is not None and time_s is not None and self.report.n_errors == errors_before:
+            shot, target, transition, ease_s = got
+            self.cameras.append(CameraRequest(
+                time_s, time_to_frame(time_s, self.fps), time_text, shot, target, transition,
+                ease_s, lineno, tokens[0].col, tokens[-1].end - tokens[0].col,
+                printable(self.lines[lineno - 1])))
         return time_s
 
     def _state(self, lineno: int, move_tok: Token) -> str | None:
@@ -253,18 +276,9 @@ class RequestReader:
                 return None
             return True
         if name in ("for", "hold"):
-            length = self.times.length(lineno, cur.next(), cur, f"'{name}'", missing_col=tok.end)
-            if length is None or length.seconds is None:
-                return None
-            if length.seconds <= 0:
-                report.error(lineno, length.col, length.length, f"'{name}' needs a length above zero")
-                return None
-            if length.seconds > MAX_DURATION_S:
-                report.error(lineno, length.col, length.length,
-                        f"'{name}' {format_time(length.seconds)} is longer than the longest "
-                        f"score allowed ({format_time(MAX_DURATION_S)})")
-                return None
-            return length.seconds
+            return self.times.positive_length(
+                lineno, cur.next(), cur, f"'{name}'", tok.end, MAX_DURATION_S,
+                f"the longest score allowed ({format_time(MAX_DURATION_S)})")
         # x and speed take a number, attached ('x3', '@1.3') or in the next token
         attached = tok.value[1:] if tok.value not in OPTIONS else ""
         if attached:
