@@ -147,10 +147,13 @@ class RequestReader:
                 report.error(lineno, move_tok.col, len(move_tok.text),
                         "expected a move name, found a string", "syntax")
             return None
-        if move_tok.value in self.move_names:
-            return move_tok.value
+        # a group first: the library lists its group names among the requestable names,
+        # and a group plays its default variant (freeze -> freeze.chair), which the
+        # 'hold' and 'speed' checks below must see
         if move_tok.value in self.groups:
             return self.groups[move_tok.value]
+        if move_tok.value in self.move_names:
+            return move_tok.value
         name = move_tok.value
         if name in self.max_speeds:      # a state of the library that scores may not name
             report.error(lineno, move_tok.col, len(move_tok.text),
