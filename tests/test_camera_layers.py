@@ -82,3 +82,63 @@ def test_the_director_keeps_the_layered_dancer_in_frame(both):
     for aspect in (16 / 9, 9 / 16):
         rep = timeline_framing(tl, aspect=aspect)
         assert rep.ok, rep.describe(tl.skeleton.names)
+
+
+# ------------------------------------------------------- look at camera follows the shots
+
+FRONT = """end 0:06
+0:00 toprock
+0:00 camera front
+0:01 look at camera for 4s
+"""
+
+
+def _head_angles(tl, eyes):
+    """Degrees between the head's forward axis and the way to ``eyes`` (F, 3), over the
+    look's frames past its eases."""
+    from sequencer.bake.look import FORWARD
+    from sequencer.core import quat as Q
+    from sequencer.core.kinematics import forward_kinematics
+    lk = tl.plan.looks[0]
+    a, b = lk["start_frame"] + lk["ease_in_frames"], lk["end_frame"] - lk["ease_out_frames"]
+    sk = tl.skeleton
+    pos, w = forward_kinematics(sk, tl.rotations[a:b], tl.root_translation[a:b])
+    f = Q.rotate(w[:, sk.index("head")], np.broadcast_to(FORWARD, (b - a, 3)))
+    d = eyes[a:b] - pos[:, sk.index("head")]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.sum(f * d, axis=1), -1.0, 1.0)))
+
+
+def _table_place(tl):
+    """(F, 3) the [look] table's follow-camera place over the timeline's own joints."""
+    from sequencer.bake.look import look_targets
+    lk = dict(tl.plan.looks[0])
+    return look_targets(lk, tl.skeleton, np.asarray(tl.positions, dtype=np.float64))
+
+
+def test_look_at_camera_follows_the_directors_track():
+    from sequencer.render.camera_track import camera_for
+    score = parse_score(FRONT, "front.txt", **NAMES)
+    tl = timeline_for_plan(plan_for(score, LIB), LIB)
+    assert [s.label for s in tl.plan.shots] == ["front"]
+    assert tl.plan.looks[0]["clamped_frames"] == 0          # within the neck's reach
+    render_eye = camera_for("score", tl, 16 / 9).poses[:, :3, 3]
+    assert _head_angles(tl, render_eye).max() < 1.0          # at the camera that renders
+    assert np.median(_head_angles(tl, _table_place(tl))) > 10.0   # not the [look] place
+    again = timeline_for_plan(plan_for(score, LIB), LIB)
+    assert np.array_equal(again.rotations, tl.rotations)     # deterministic
+
+
+def test_without_shots_look_at_camera_keeps_the_look_tables_place():
+    score = parse_score(FRONT, "front.txt", **NAMES)
+    plan = replace(plan_for(score, LIB), shots=())            # e.g. an old plan
+    tl = timeline_for_plan(plan, LIB)
+    assert _head_angles(tl, _table_place(tl)).max() < 1.0
+
+
+def test_the_track_has_one_copy_in_core():
+    # the bake follows core.shot_track (tests/test_package.py: bake may not import render);
+    # the renderer re-uses that same function, so the head and the render see one camera
+    import sequencer.core.shot_track as core_track
+    import sequencer.render.camera_track as render_track
+    assert render_track.shot_track is core_track.shot_track

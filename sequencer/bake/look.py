@@ -3,9 +3,12 @@ of a joint, the prototype's third blend).
 
 Per frame of the look, from the pose underneath (after the layers):
 
-1. The target point: ``audience`` a fixed world point; ``camera`` the follow camera's
-   place, ``distance_m`` from the dancer's centroid at its azimuth and elevation (the
-   defaults are sequencer/render/camera.py's); a joint: that joint of the same frame.
+1. The target point: ``audience`` a fixed world point; ``camera`` the director's camera
+   on that frame when the plan has shots (sequencer.core.shot_track: the score's camera
+   lines and automatic direction, as the render frames them; bake/overlays.py's
+   ``director_eyes``), else the follow camera's place, ``distance_m`` from the dancer's
+   centroid at its azimuth and elevation (the library's ``[look] camera``); a joint: that
+   joint of the same frame.
 2. Its direction from the head, in the chest's frame (the neck's parent, spine_5: +Z
    forward, +Y up) as a yaw and a pitch, each clamped to the neck limits (``yaw_deg``
    either side, ``pitch_up_deg``, ``pitch_down_deg``: data, the library's ``[look]``),
@@ -36,12 +39,17 @@ __all__ = ["apply_look", "look_targets", "swing", "FORWARD"]
 FORWARD = np.array([0.0, 0.0, 1.0])   # the head's forward axis, in its own frame
 
 
-def look_targets(look: dict, skeleton, pos: np.ndarray) -> np.ndarray:
-    """(n, 3) world target points of a plan look over positions (n, J, 3)."""
+def look_targets(look: dict, skeleton, pos: np.ndarray,
+                 eyes: np.ndarray | None = None) -> np.ndarray:
+    """(n, 3) world target points of a plan look over positions (n, J, 3); ``eyes`` (n, 3)
+    the director's camera over the same frames, for a look at the camera (None: the
+    look's own ``camera`` place)."""
     n = pos.shape[0]
     target = look["target"]
     if "point" in look:
         return np.tile(np.asarray(look["point"], dtype=np.float64), (n, 1))
+    if target == "camera" and eyes is not None:
+        return np.asarray(eyes, dtype=np.float64)
     if "camera" in look:
         c = look["camera"]
         az, el = np.radians(c["azimuth_deg"]), np.radians(c["elevation_deg"])
@@ -83,9 +91,11 @@ def _aim(look: dict, d_chest: np.ndarray, fps: float) -> tuple[np.ndarray, np.nd
     return np.stack([cp * np.sin(y_c), np.sin(p_c), cp * np.cos(y_c)], axis=-1), clamped
 
 
-def apply_look(look: dict, skeleton, rot: np.ndarray, root: np.ndarray, fps: float) -> dict:
+def apply_look(look: dict, skeleton, rot: np.ndarray, root: np.ndarray, fps: float,
+               eyes: np.ndarray | None = None) -> dict:
     """Turn the head and neck of ``rot`` (F, J, 4) in place for one plan look; returns the
-    look's dict with ``held_off`` and ``clamped_frames``."""
+    look's dict with ``held_off`` and ``clamped_frames``. ``eyes`` (F, 3): the director's
+    camera on every frame (``director_eyes``), or None."""
     a, b = int(look["start_frame"]), int(look["end_frame"])
     neck, head = skeleton.index("neck"), skeleton.index("head")
     chest = int(skeleton.parents[neck])
@@ -95,7 +105,8 @@ def apply_look(look: dict, skeleton, rot: np.ndarray, root: np.ndarray, fps: flo
     base = Q.normalize(np.asarray(rot[lo:hi], dtype=np.float64))
     pos, wrot = world_arrays(skeleton, base, np.asarray(root[lo:hi], dtype=np.float64))
     sl = slice(a - lo, b - lo)
-    d = look_targets(look, skeleton, pos[sl]) - pos[sl, head]
+    d = look_targets(look, skeleton, pos[sl], None if eyes is None else eyes[a:b]) \
+        - pos[sl, head]
     r_chest = wrot[sl, chest]
     aim, clamped = _aim(look, Q.rotate(Q.inverse(r_chest), d), fps)
     s = swing(Q.rotate(wrot[sl, head], np.broadcast_to(FORWARD, (b - a, 3))),

@@ -44,8 +44,25 @@ def apply_overlays(plan, clips, skeleton, rot: np.ndarray, root: np.ndarray):
                if len(grid.get("beats", ())) >= 2 else None)     # the grid's beats, score seconds
     layers = tuple(apply_layer(dict(x), clips, skeleton, rot, root, fps, beats_s)
                    for x in plan.layers)
-    looks = tuple(apply_look(dict(x), skeleton, rot, root, fps) for x in plan.looks)
+    eyes = director_eyes(plan, skeleton, rot, root)
+    looks = tuple(apply_look(dict(x), skeleton, rot, root, fps, eyes) for x in plan.looks)
     return rot, replace(plan, layers=layers, looks=looks)
+
+
+def director_eyes(plan, skeleton, rot: np.ndarray, root: np.ndarray) -> np.ndarray | None:
+    """(F, 3) the director's camera place on every frame (sequencer.core.shot_track, framed
+    at TRACK_ASPECT over the pose as it is now: after the layers, before the looks) when
+    the plan has shots and a look at the camera; else None (the [look] table's place)."""
+    if not plan.shots or not any(x["target"] == "camera" for x in plan.looks):
+        return None
+    from sequencer.core.kinematics import forward_kinematics
+    from sequencer.core.quat import normalize
+    from sequencer.core.shot_track import TRACK_ASPECT, shot_track
+    pos = forward_kinematics(skeleton, normalize(np.asarray(rot, dtype=np.float64)),
+                             np.asarray(root, dtype=np.float64))[0]
+    track = shot_track(plan.shots, pos, skeleton.radius, float(plan.fps), TRACK_ASPECT,
+                       skeleton.names)
+    return track.poses[:, :3, 3]
 
 
 def ease_curve(n: int, ease_in: int, ease_out: int) -> np.ndarray:

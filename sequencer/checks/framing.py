@@ -9,7 +9,7 @@ near plane when z - r >= znear. The slack of a frame is the smallest of these di
 over its joints and sides, in metres; a frame with a negative slack clips the dancer.
 
 Poses are camera-to-world 4x4 matrices in the OpenGL convention (looking down -Z, +Y
-up), as sequencer.render.camera makes them; numpy only, so any layer may run it.
+up), as sequencer.core.camera makes them; numpy only, so any layer may run it.
 """
 from __future__ import annotations
 

@@ -4,8 +4,8 @@ A score asks for shots (``0:12 camera close on head``, ``bar 9 camera orbit ease
 ``0:20 camera wide cut``, ``camera auto``: docs/score-format.md, "Camera"); the state
 machine's director (sequencer.fsm.direct) turns them, and its own automatic direction,
 into a list of ``Shot``s over plan frames; the renderers compute one camera track from
-them and the timeline's joints (sequencer.render.camera_track), the same for pyrender,
-Blender, the .blend export and the HUD.
+them and the timeline's joints (sequencer.core.shot_track), the same for pyrender,
+Blender, the .blend export, the HUD and the bake's ``look at camera``.
 
 Vocabulary (shared by the parser, the director and the track):
 

@@ -22,7 +22,8 @@ turn for ``look at``: ``yaw_deg`` (either side of the chest), ``pitch_up_deg``,
 ``pitch_down_deg``, ``neck_share`` (the neck's part of the turn, the head takes the rest),
 ``max_speed_deg_s`` (fastest head turn), ``ease_s``, and the targets: ``audience`` (a world
 point: the front of the stage is +Z) and ``camera`` (``azimuth_deg``, ``elevation_deg`` and
-``distance_m`` from the dancer: the follow camera's place, sequencer/render/camera.py).
+``distance_m`` from the dancer: the follow camera's place, sequencer/core/camera.py; used
+when the plan has no shots, else the look follows the director's track).
 """
 from __future__ import annotations
 
