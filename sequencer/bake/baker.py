@@ -36,6 +36,10 @@ Frame k of the timeline shows time k / fps. Every segment covers the plan's fram
    held at its stillest spot, eased in and out over PIN_EASE_FRAMES frames, under the
    same guards (``pin_sliding_contacts``).
 
+6. Layers and looks (bake/overlays.py): the plan's ``layers`` (upper-body clips weighted
+   per joint) and ``looks`` (the head and neck turned to a target) over the result, held
+   off every planted contact; the timeline's plan records where they were held off.
+
 Then forward kinematics over the whole timeline, and the checks (sequencer.checks.timeline).
 """
 from __future__ import annotations
@@ -56,6 +60,7 @@ from sequencer.core.floor import lift_above_floor
 from sequencer.core.kinematics import align_on_floor, apply_floor_transform, chain_world, forward_kinematics, heading_joint
 from sequencer.core.kinematics import world_arrays
 from sequencer.core.plan import Plan, Segment
+from sequencer.bake.overlays import apply_overlays
 from sequencer.core.timeline import Timeline
 
 __all__ = ["bake", "rate_profile", "segment_clip_frames", "shown_clip_frames", "pin_shared_contacts",
@@ -173,6 +178,7 @@ def bake(plan: Plan, clips: Mapping[str, Any], skeleton) -> Timeline:
         rot[a:a + BAKE_BLOCK_FRAMES] = Q.normalize(rot[a:a + BAKE_BLOCK_FRAMES])
     rot = pin_shared_contacts(skeleton, rot, root, seg_idx, copy=False)
     rot = pin_sliding_contacts(skeleton, rot, root, float(fps), copy=False)
+    rot, plan = apply_overlays(plan, clips, skeleton, rot, root)   # 6. layers and looks
     pos = np.empty((total, J, 3), dtype=np.float32)
     for a in range(0, total, BAKE_BLOCK_FRAMES):          # float64 within a block
         b = min(total, a + BAKE_BLOCK_FRAMES)

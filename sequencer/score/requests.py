@@ -36,7 +36,7 @@ class RequestReader:
     def __init__(self, report: Report, times: TimeReader, lines: list[str], fps: int,
                  move_names: Collection[str], group_defaults: Mapping[str, str],
                  one_shots: Collection[str], max_speeds: Mapping[str, float],
-                 end_s: float | None, end_line: int | None):
+                 end_s: float | None, end_line: int | None, layer_names=None):
         self.report = report
         self.times = times
         self.lines = lines
@@ -48,6 +48,13 @@ class RequestReader:
         self.end_s = end_s
         self.end_line = end_line
         self.requests: list[Request] = []
+        # layers and looks (sequencer.score.overlays): 'with LAYER', 'layer' and 'look' lines
+        from sequencer.score.overlays import BUILTIN_LAYERS
+        self.layer_names = frozenset(BUILTIN_LAYERS if layer_names is None else layer_names)
+        self.overlays: list = []
+        self.cameras: list = []          # score.camera.CameraRequest, in file order
+        self.camera_reader = None        # a score.camera.CameraReader (set by the parser)
+        self.was_camera = False          # the last line read was a camera line
 
     def all_moves(self) -> list[str]:
         return sorted(self.move_names | set(self.groups))
@@ -81,6 +88,13 @@ class RequestReader:
                                   "the request has no move: write one after the time, "
                                   "e.g. '0:00 toprock'", "syntax")
             return time_s
+        self.was_camera = self.camera_reader is not None and not move_tok.is_string \
+            and move_tok.value == "camera"
+        if self.was_camera:
+            return self._camera(lineno, tokens, cur, move_tok, time, time_s, time_text, prev)
+        from sequencer.score import overlays
+        if overlays.is_overlay_line(move_tok, self.move_names, self.groups):
+            return overlays.read_overlay_line(self, lineno, cur, move_tok, time, time_s, prev)
         state = self._state(lineno, move_tok)
         opts = self._options(lineno, cur)
 
@@ -104,6 +118,25 @@ class RequestReader:
                 line=lineno, col=tokens[0].col,
                 length=last.end - tokens[0].col, move_col=move_tok.col,
                 source_line=printable(self.lines[lineno - 1])))
+            if _opt(opts, "with") is not None:
+                from sequencer.score.overlays import with_overlay
+                self.overlays.append(with_overlay(self, lineno, index, _opt(opts, "with")))
+        return time_s
+
+    def _camera(self, lineno: int, tokens: list[Token], cur: Cursor, word: Token, time: Time,
+                time_s: float | None, time_text: str, prev) -> float | None:
+        """A camera line (sequencer.score.camera): kept in ``cameras``, not a request."""
+        from sequencer.score.camera import CameraRequest
+        errors_before = self.report.n_errors
+        got = self.camera_reader.read(lineno, word, cur)
+        if time_s is not None:
+            time_s = self._check_time(lineno, time, time_s, {}, None)  # any order: by time
+        if got is not None and time_s is not None and self.report.n_errors == errors_before:
+            shot, target, transition, ease_s = got
+            self.cameras.append(CameraRequest(
+                time_s, time_to_frame(time_s, self.fps), time_text, shot, target, transition,
+                ease_s, lineno, tokens[0].col, tokens[-1].end - tokens[0].col,
+                printable(self.lines[lineno - 1])))
         return time_s
 
     def _state(self, lineno: int, move_tok: Token) -> str | None:
@@ -114,10 +147,13 @@ class RequestReader:
                 report.error(lineno, move_tok.col, len(move_tok.text),
                         "expected a move name, found a string", "syntax")
             return None
-        if move_tok.value in self.move_names:
-            return move_tok.value
+        # a group first: the library lists its group names among the requestable names,
+        # and a group plays its default variant (freeze -> freeze.chair), which the
+        # 'hold' and 'speed' checks below must see
         if move_tok.value in self.groups:
             return self.groups[move_tok.value]
+        if move_tok.value in self.move_names:
+            return move_tok.value
         name = move_tok.value
         if name in self.max_speeds:      # a state of the library that scores may not name
             report.error(lineno, move_tok.col, len(move_tok.text),
@@ -225,6 +261,9 @@ class RequestReader:
 
     def _option_value(self, lineno: int, name: str, tok: Token, cur: Cursor) -> Any:
         report = self.report
+        if name == "with":
+            from sequencer.score.overlays import read_with
+            return read_with(self, lineno, tok, cur)
         if name == "on":
             arg = cur.next()
             if arg is None or arg.is_string or arg.value != "beat":
@@ -240,18 +279,9 @@ class RequestReader:
                 return None
             return True
         if name in ("for", "hold"):
-            length = self.times.length(lineno, cur.next(), cur, f"'{name}'", missing_col=tok.end)
-            if length is None or length.seconds is None:
-                return None
-            if length.seconds <= 0:
-                report.error(lineno, length.col, length.length, f"'{name}' needs a length above zero")
-                return None
-            if length.seconds > MAX_DURATION_S:
-                report.error(lineno, length.col, length.length,
-                        f"'{name}' {format_time(length.seconds)} is longer than the longest "
-                        f"score allowed ({format_time(MAX_DURATION_S)})")
-                return None
-            return length.seconds
+            return self.times.positive_length(
+                lineno, cur.next(), cur, f"'{name}'", tok.end, MAX_DURATION_S,
+                f"the longest score allowed ({format_time(MAX_DURATION_S)})")
         # x and speed take a number, attached ('x3', '@1.3') or in the next token
         attached = tok.value[1:] if tok.value not in OPTIONS else ""
         if attached:
