@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from build_compare import assert_same_clip
 
 from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
 from sequencer.checks import motion as MO
@@ -82,7 +83,9 @@ def test_each_move_is_reachable_and_has_its_ways_in_and_out(library):
 def test_the_committed_clip_is_what_its_key_file_builds(name, sk, library, tmp_path):
     clip = build_all(library, sk, only={name})[name]
     write_clip(clip, tmp_path / f"{name}.npz")
-    assert (tmp_path / f"{name}.npz").read_bytes() == (BUILT_DIR / f"{name}.npz").read_bytes()
+    write_clip(clip, tmp_path / "again.npz")          # bytes: stable on one machine
+    assert (tmp_path / f"{name}.npz").read_bytes() == (tmp_path / "again.npz").read_bytes()
+    assert_same_clip(clip, load_clip(BUILT_DIR / f"{name}.npz"), name)   # across CPUs
 
 
 # ----------------------------------------------------------------------------- the linter
