@@ -38,7 +38,8 @@ def timeline():
 
 def choose_frames(plan) -> dict[str, int]:
     """name -> frame: the middle of the first segment of every move, of the first bridge,
-    of the first fatigue rest and of the over-speed bail."""
+    of the first fatigue rest and of the over-speed bail; the middle of the score's first
+    eased camera shot and the first frame of its first cut."""
     out: dict[str, int] = {}
     for s in plan.segments:
         mid = (s.start_frame + s.end_frame) // 2
@@ -48,6 +49,11 @@ def choose_frames(plan) -> dict[str, int]:
             out.setdefault("fatigue_rest", mid)
         else:
             out.setdefault(s.state, mid)
+    for sh in getattr(plan, "shots", ()):          # the score's own camera lines
+        if sh.source == "score" and sh.transition == "ease":
+            out.setdefault("camera_ease", sh.frame + sh.ease_frames // 2)
+        elif sh.source == "score":
+            out.setdefault("camera_cut", sh.frame)
     return out
 
 
@@ -81,7 +87,8 @@ def test_golden_timeline_matches_every_frame(timeline, update_goldens):
 def test_golden_frames_cover_every_move_a_bridge_fatigue_and_bail(timeline):
     chosen = choose_frames(timeline.plan)
     required = {"toprock", "footwork.sixstep", "windmill", "swipe", "headspin.tick", "headspin.glide",
-                "headspin.drill", "flare", "freeze.chair", "bail", "recover", "bridge", "fatigue_rest"}
+                "headspin.drill", "flare", "freeze.chair", "bail", "recover", "bridge", "fatigue_rest",
+                "camera_ease", "camera_cut"}
     assert required <= set(chosen), f"the golden score no longer reaches {required - set(chosen)}"
 
 
