@@ -156,6 +156,7 @@ def build_bridge(name: str, spec: dict, skel, clips: dict, where: str) -> Clip:
     rs, rd = Q.normalize(rs), Q.normalize(rd)
     ps, ws = forward_kinematics(skel, rs, ts)
     rd, td, pd, wd = _place_target(spec, skel, rs, ts, ps, ws, rd, td)
+    _check_key_frames(spec, frames, where)
     w = _blend_weight(spec, frames, tt)
     wj = feather_weights(w, skel.names, spec.get("feather", {}), f"{where}: feather")
     rot = slerp_continuous(rs, rd, wj)
@@ -235,6 +236,37 @@ def _place_target(spec, skel, rs, ts, ps, ws, rd, td):
         td = td + (ps[-1, aj] - pd_) * np.array([1.0, 0.0, 1.0])
     pd, wd = forward_kinematics(skel, rd, td)
     return rd, td, pd, wd
+
+
+def _check_key_frames(spec, frames, where) -> None:
+    """Every ``[[key]]`` of a bridge names a frame strictly inside it (its first frame is the
+    ``from`` clip's pose and its last the ``to`` clip's, fixed by step 8, so they cannot be
+    keyed), and no channel is keyed twice at one frame: an AssetError naming the file and
+    the key, not the interpolator's traceback."""
+    ends = {0: f"the first frame is the 'from' clip's pose ({spec['from'].get('clip')!r})",
+            frames: f"the last frame is the 'to' clip's pose ({spec['to'].get('clip')!r})"}
+    seen: dict[tuple[bool, str, float], int] = {}
+    for i, kd in enumerate(spec.get("key", []), 1):
+        at = f"{where}: [[key]] {i}"
+        if not isinstance(kd, dict) or "frame" not in kd:
+            raise AssetError(f"{at}: needs a frame = f")
+        f = kd["frame"]
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not np.isfinite(f):
+            raise AssetError(f"{at}: frame must be a number, got {f!r}")
+        if f in ends:
+            raise AssetError(f"{at} at frame {f}: {ends[f]} and cannot be keyed; "
+                             f"key frames 1-{frames - 1}")
+        if not 0 < f < frames:
+            raise AssetError(f"{at} at frame {f}: outside the bridge (frames 1-{frames - 1} "
+                             f"can be keyed; 0 and {frames} are the clips' poses)")
+        for ch in kd:
+            if ch in ("frame", "absolute"):
+                continue
+            k = (bool(kd.get("absolute")) and ch not in ("root", "blend"), ch, float(f))
+            if k in seen:
+                raise AssetError(f"{at} at frame {f}: {ch} is keyed at this frame already "
+                                 f"(key {seen[k]})")
+            seen[k] = i
 
 
 def _blend_weight(spec, frames, tt) -> np.ndarray:
