@@ -26,9 +26,10 @@ FREEZES = ("freeze.baby", "freeze.headstand", "freeze.airchair")
 #: the bridges of my own authoring (the freezes reuse the chair's bridge clips)
 BRIDGES = ("windmill.to.backspin", "backspin.to.windmill", "footwork.to.turtle", "turtle.to.footwork",
            "footwork.to.1990", "1990.to.footwork")
-#: bridges that still skate (the back slides between two pivots); held by the ratchet in
-#: tests/test_lint.py, not here
-SKATING_BRIDGES = {"windmill.to.backspin", "backspin.to.windmill"}
+#: bridges that still skate, held by the ratchet in tests/test_lint.py, not here: none now
+#: (the windmill<->backspin bridges lint clean since bb928cc, 0 % skate), so skate <= 5 % is
+#: asserted for every bridge above
+SKATING_BRIDGES: set[str] = set()
 OTHERS = ("windmill", "footwork.sixstep", "freeze.chair", "toprock", "footwork.to.freeze",
           "freeze.to.footwork", "getup")
 
