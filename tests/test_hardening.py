@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import tomllib
 from pathlib import Path
 
@@ -132,11 +133,14 @@ def test_deep_nesting_and_a_folder_in_place_of_the_manifest(capfd, tmp_path):
 def test_builtin_manifest_types_are_checked(tmp_path):
     from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
     text = DEFAULT_LIBRARY_PATH.read_text()
-    for old, new in (("fps = 30", 'fps = "thirty"'), ("fps = 30", "fps = true"),
-                     ("speed_max = 1.6", "speed_max = nan"),
-                     ("speed_max = 1.6", "speed_max = 1e300")):
+    # the first ``fps = 30`` / ``speed_max = <number>`` line, whatever the number is now
+    for old, new in ((r"^fps = 30\b", 'fps = "thirty"'), (r"^fps = 30\b", "fps = true"),
+                     (r"^speed_max = [0-9.]+", "speed_max = nan"),
+                     (r"^speed_max = [0-9.]+", "speed_max = 1e300")):
+        bad, n = re.subn(old, new, text, count=1, flags=re.M)
+        assert n == 1, old                          # the replacement really happened
         p = tmp_path / "library.toml"
-        p.write_text(text.replace(old, new, 1))
+        p.write_text(bad)
         with pytest.raises(AssetError, match=str(p).replace("/", ".")):
             load_library(p, clip_dir=DEFAULT_LIBRARY_PATH.parent / "clips" / "built")
 

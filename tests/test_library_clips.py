@@ -177,9 +177,18 @@ def _touch(clip, skel, eff):
 
 
 def test_something_is_on_the_floor_on_every_frame_of_every_clip(clips, skel):
+    # except on the frames a clip declares airborne in its key file (the kip-up's jump),
+    # read the way the linter's grounded check reads them
+    from sequencer.authoring.build import KEYS_DIR
+    from sequencer.checks.lint import GROUNDED_MAX_M, airborne_mask, load_airborne
     from sequencer.checks.measures import lowest_surface
+    declared = load_airborne(KEYS_DIR)
     for name, c in clips.items():
-        assert lowest_surface(c.positions(skel), skel.radius).max() <= 0.03, name
+        low = lowest_surface(c.positions(skel), skel.radius)
+        air = airborne_mask(declared.get(name), len(low))
+        assert air.sum() < len(low), name           # a declaration never covers a whole clip
+        bad = np.flatnonzero((low > GROUNDED_MAX_M) & ~air)
+        assert bad.size == 0, (name, bad.tolist(), float(low.max()))
 
 
 def test_footwork_holds_the_floor_with_the_hands_and_steps_with_the_feet(clips, skel):

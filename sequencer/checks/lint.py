@@ -82,7 +82,7 @@ __all__ = [
     "load_available_clips", "load_expectations", "Expectation", "check_expectation",
     "DEFAULT_BANDS_PATH", "SEAM_RATIO", "SEAM_PERCENTILE",
     "SEAM_FLOOR_M", "BRIDGE_MAX_M", "BRIDGE_VELOCITY_MAX_M", "PLANT_MAX_HEIGHT_M", "PLANT_MAX_SLIDE_M",
-    "FLOOR_MAX_DEPTH_M", "GROUNDED_MAX_M", "load_airborne", "HYPEREXTENSION_MAX_DEG", "QUAT_NORM_TOL", "HINGES",
+    "FLOOR_MAX_DEPTH_M", "GROUNDED_MAX_M", "load_airborne", "airborne_mask", "HYPEREXTENSION_MAX_DEG", "QUAT_NORM_TOL", "HINGES",
 ]
 
 DEFAULT_BANDS_PATH = RULES_PATH
@@ -406,7 +406,9 @@ def load_airborne(keys_dir: str | Path | None) -> dict[str, np.ndarray]:
     return out
 
 
-def _airborne_mask(ranges, n: int) -> np.ndarray:
+def airborne_mask(ranges, n: int) -> np.ndarray:
+    """(n,) bool: True on the frames inside the (first, last) inclusive ranges a clip
+    declares airborne (``load_airborne``); the grounded check (4b) skips them."""
     m = np.zeros(n, bool)
     for a, b in ranges or ():
         m[max(a, 0):min(b, n - 1) + 1] = True
@@ -448,7 +450,7 @@ def lint_clip(clip, skeleton, role: str | None = None, band: Band | None = None,
     recs += r
     low = M.lowest_surface(pos, skeleton.radius)
     row.air_cm, row.air_frames = float(low.max()) * 100, int((low > AIRBORNE_M).sum())
-    declared = _airborne_mask(airborne, len(low))
+    declared = airborne_mask(airborne, len(low))
     row.declared_air = int((declared & (low > AIRBORNE_M)).sum())
     bad = (low > GROUNDED_MAX_M) & ~declared
     for a, b in M.runs(bad):
