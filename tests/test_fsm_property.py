@@ -57,8 +57,24 @@ def _is_edge(a, b) -> bool:
         return True
     if LIB.states[b.state].from_any:
         return True
-    e = LIB.bridge(a_end, b.state)
-    return a.kind == "move" and e is not None and e.is_direct
+    # by direct edges (no clip), through states with no time of their own
+    if a.kind == "move":
+        return _direct_route(a_end, None, b.state)
+    src, dst = a.state.split("->")
+    return _direct_route(dst, LIB.bridge(src, dst).entry_frame, b.state)
+
+
+def _direct_route(state, frame, target, hops: int = 3) -> bool:
+    """``target`` is reached from ``state`` by direct edges in zero frames: each edge
+    leaves on the frame the dancer arrived at (``frame``; None: a move that picks its
+    exit frame), so its first pose is the pose already held (no jump)."""
+    if state == target:
+        return True
+    if hops == 0:
+        return False
+    return any(_direct_route(e.dst, e.entry_frame, target, hops - 1)
+               for e in LIB.bridges
+               if e.src == state and e.is_direct and (frame is None or frame in e.exit_frames))
 
 
 def _check(plan, reqs, end, skill):
