@@ -14,6 +14,11 @@ Per frame of the look, from the pose underneath (after the layers):
    either side, ``pitch_up_deg``, ``pitch_down_deg``: data, the library's ``[look]``),
    then followed at most ``max_speed_deg_s`` (a target that jumps behind the dancer, or
    a spin, makes the head whip round at that speed, as a dancer spots, never in one frame).
+   The director's camera is smoothed over the look's ramp first (a Hann window,
+   ``hann_smooth``: zero phase, so a steadily moving camera is followed as it is): at a
+   cut the camera moves a metre in one frame, and the head re-finds it with a turn that
+   starts and stops smoothly instead of a step on the cut's frame (a cut falls on a
+   segment boundary: the timeline's continuity check).
 3. The head's forward axis (+Z of the head joint) is swung onto that direction by the
    shortest rotation; the neck takes ``neck_share`` of the swing, the head the rest.
 4. Blended in by the ease (a smoothstep in and out) and held off where the crown (or
@@ -32,7 +37,7 @@ import numpy as np
 from sequencer.core import quat as Q
 from sequencer.core.kinematics import world_arrays
 from sequencer.bake.layers import HOLD_RAMP_S
-from sequencer.bake.overlays import ease_curve, guarded_blend
+from sequencer.bake.overlays import ease_curve, guarded_blend, hann_smooth
 
 __all__ = ["apply_look", "look_targets", "swing", "FORWARD"]
 
@@ -105,8 +110,10 @@ def apply_look(look: dict, skeleton, rot: np.ndarray, root: np.ndarray, fps: flo
     base = Q.normalize(np.asarray(rot[lo:hi], dtype=np.float64))
     pos, wrot = world_arrays(skeleton, base, np.asarray(root[lo:hi], dtype=np.float64))
     sl = slice(a - lo, b - lo)
-    d = look_targets(look, skeleton, pos[sl], None if eyes is None else eyes[a:b]) \
-        - pos[sl, head]
+    seen = None if eyes is None else np.stack(                # a cut re-found smoothly
+        [hann_smooth(np.asarray(eyes[a:b], dtype=np.float64)[:, k], ramp) for k in range(3)],
+        axis=-1)
+    d = look_targets(look, skeleton, pos[sl], seen) - pos[sl, head]
     r_chest = wrot[sl, chest]
     aim, clamped = _aim(look, Q.rotate(Q.inverse(r_chest), d), fps)
     s = swing(Q.rotate(wrot[sl, head], np.broadcast_to(FORWARD, (b - a, 3))),

@@ -27,7 +27,7 @@ from sequencer.core import quat as Q
 from sequencer.core.contacts import contact_rule
 from sequencer.core.skeleton import ancestors
 
-__all__ = ["apply_overlays", "ease_curve", "hold_factor", "hold_off", "low_frames",
+__all__ = ["apply_overlays", "ease_curve", "hold_factor", "hann_smooth", "hold_off", "low_frames",
            "held_off_warnings", "guarded_blend", "too_fast"]
 
 
@@ -87,11 +87,20 @@ def hold_factor(touch: np.ndarray, ramp: int) -> np.ndarray:
         return np.ones(n)
     r = max(int(ramp), 1)
     near = np.convolve(touch.astype(np.float64), np.ones(2 * r + 1), mode="same") > 0.5
-    k = np.hanning(2 * r + 3)[1:-1]
-    free = np.pad((~near).astype(np.float64), r, mode="edge")
-    out = np.convolve(free, k / k.sum(), mode="valid")
+    out = hann_smooth((~near).astype(np.float64), r)
     out[near & (out < 1e-12)] = 0.0
     return np.clip(out, 0.0, 1.0)
+
+
+def hann_smooth(x: np.ndarray, r: int) -> np.ndarray:
+    """(n,) ``x`` smoothed by a Hann window of 2 r + 1 frames (weights summing to 1, the
+    ends held: edge padding). Zero phase: a value moving steadily is left as it is; a
+    step becomes an S over the window; each output is a weighted mean of its inputs, so
+    it stays within their range and a per-frame step never grows."""
+    x = np.asarray(x, dtype=np.float64)
+    r = max(int(r), 1)
+    k = np.hanning(2 * r + 3)[1:-1]
+    return np.convolve(np.pad(x, r, mode="edge"), k / k.sum(), mode="valid")
 
 
 def low_frames(skeleton, pos: np.ndarray) -> np.ndarray:
