@@ -8,7 +8,7 @@ import pytest
 
 from sequencer.core.errors import Diagnostic, ScoreError, ScoreSyntaxError, UnknownMoveError
 from sequencer.score import (
-    BUILTIN_GROUP_DEFAULTS, BUILTIN_MOVES, MAX_CYCLES, MAX_DURATION_S, MAX_ERRORS,
+    BUILTIN_GROUP_DEFAULTS, BUILTIN_MOVES, BUILTIN_ONE_SHOTS, MAX_CYCLES, MAX_DURATION_S, MAX_ERRORS,
     MAX_REQUESTS, MAX_SCORE_BYTES, Request, Score, format_time, load_score, parse_score,
 )
 
@@ -729,6 +729,18 @@ def test_example_score_is_shown_in_the_spec(path):
 
 def test_showreel_uses_every_requestable_move():
     score = load_score(SCORES / "showreel.txt")
-    expected = set(BUILTIN_MOVES) - {"bail", "recover"}  # the over-speed produces those
+    # the over-speed produces bail and recover; the air chair needs skill 1.2 (the score's is 1)
+    expected = set(BUILTIN_MOVES) - {"bail", "recover", "freeze.airchair"}
     assert {r.state for r in score.requests} == expected
-    assert 45 <= score.end_s <= 60
+    assert 60 <= score.end_s <= 120
+
+
+def test_the_parsers_builtin_names_are_the_builtin_librarys():
+    """The score layer cannot read the library (tests/test_package.py), so a score parsed
+    without one (load_score(path)) checks names against these tuples: they must be the
+    built-in library's own states, group defaults and one-shots."""
+    from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
+    lib = load_library(DEFAULT_LIBRARY_PATH)
+    assert set(BUILTIN_MOVES) == set(lib.states)
+    assert dict(BUILTIN_GROUP_DEFAULTS) == {g.name: g.default for g in lib.groups.values()}
+    assert BUILTIN_ONE_SHOTS == {n for n, s in lib.states.items() if s.kind != "loop"}

@@ -52,10 +52,16 @@ BUILTIN_MOVES: tuple[str, ...] = (
     "toprock", "footwork.sixstep", "windmill", "swipe",
     "headspin.tick", "headspin.glide", "headspin.drill",
     "flare", "freeze.chair", "bail", "recover",
+    "kneedrop", "standup", "kipup", "footwork.cc", "suicide", "coindrop", "backspin",
+    "freeze.baby", "freeze.airchair", "turtle", "handspin.1990", "freeze.headstand",
+    "helicopter", "footwork.threestep",
 )
 BUILTIN_GROUP_DEFAULTS: Mapping[str, str] = MappingProxyType({
     "headspin": "headspin.tick",
     "footwork": "footwork.sixstep",
     "freeze": "freeze.chair",
+    "handspin": "handspin.1990",
 })
-BUILTIN_ONE_SHOTS: frozenset[str] = frozenset({"freeze.chair", "bail", "recover"})
+BUILTIN_ONE_SHOTS: frozenset[str] = frozenset({
+    "freeze.chair", "bail", "recover", "kneedrop", "standup", "kipup", "suicide", "coindrop",
+    "freeze.baby", "freeze.airchair", "freeze.headstand"})
