@@ -44,3 +44,18 @@ def _interrupt_state():
     interrupt.requested.clear()
     signal.signal(signal.SIGINT, old[0])
     signal.signal(signal.SIGTERM, old[1])
+
+
+# The built-in skeleton and library, for the move tests (test_vocab_*, test_helicopter):
+# a test module that needs another skeleton or library defines its own fixture of that name.
+@pytest.fixture(scope="module")
+def sk():
+    from sequencer.core.skeleton import load_skeleton
+    return load_skeleton()
+
+
+@pytest.fixture(scope="module")
+def library():
+    from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
+    return load_library(DEFAULT_LIBRARY_PATH)
+

@@ -17,8 +17,6 @@ from sequencer.core.clip import Clip, load_clip
 from sequencer.core.files import read_toml
 from sequencer.core.floor import lowest_surface
 from sequencer.core.kinematics import forward_kinematics
-from sequencer.core.skeleton import load_skeleton
-from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
 from sequencer.mocap.keys import cycle_pivot, loop_key_text
 from sequencer.mocap.motion import find_loop, floor_fit
 
@@ -28,16 +26,6 @@ MINE = ("helicopter", "toprock.to.helicopter", "helicopter.to.toprock",
         "footwork.to.helicopter", "helicopter.to.footwork")
 CMU = ("The data used in this project was obtained from mocap.cs.cmu.edu. The database was "
        "created with funding from NSF EIA-0196217.")
-
-
-@pytest.fixture(scope="module")
-def sk():
-    return load_skeleton()
-
-
-@pytest.fixture(scope="module")
-def library():
-    return load_library(DEFAULT_LIBRARY_PATH)
 
 
 @pytest.fixture(scope="module")

@@ -7,14 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from clip_lint import lint_clips
 
 from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
-from sequencer.checks import motion as MO
-from sequencer.checks.lint import lint_library, load_bands, load_expectations
+from sequencer.checks.lint import load_bands, load_expectations
 from sequencer.core.clip import load_clip
 from sequencer.core.errors import AssetError, ScoreError
 from sequencer.core.kinematics import forward_kinematics
-from sequencer.core.skeleton import load_skeleton
 from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
 
 from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
@@ -35,19 +34,8 @@ OTHERS = ("windmill", "footwork.sixstep", "freeze.chair", "toprock", "footwork.t
 
 
 @pytest.fixture(scope="module")
-def sk():
-    return load_skeleton()
-
-
-@pytest.fixture(scope="module")
-def library():
-    return load_library(DEFAULT_LIBRARY_PATH)
-
-
-@pytest.fixture(scope="module")
 def report(sk, library):
-    clips = {n: load_clip(BUILT_DIR / f"{n}.npz") for n in STATES + BRIDGES + OTHERS}
-    return lint_library(library, clips, sk, exemptions=MO.load_exemptions(KEYS_DIR))
+    return lint_clips(library, sk, STATES + BRIDGES + OTHERS)
 
 
 # ----------------------------------------------------------------------------- the library
