@@ -3,19 +3,16 @@ are parsed, planned, baked per joint over the move, held off planted contacts, a
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from sequencer.core.errors import AssetError, ScoreError, UnknownMoveError
-from sequencer.pipeline import library_for, plan_for, timeline_for_plan
+from sequencer.pipeline import plan_for, timeline_for_plan
 from sequencer.score import parse_score
 
-LIB = library_for()
-NAMES = dict(move_names=LIB.requestable_names, group_defaults=LIB.group_defaults,
-             one_shots=LIB.one_shots, max_speeds=LIB.max_speeds, layer_names=list(LIB.layers))
+from overlay_bake import LIB, NAMES, bake_both, parse  # noqa: E402
 
 STANDING = """title "hype"
 end 0:07
@@ -28,18 +25,6 @@ end 0:12
 0:03 footwork.sixstep for 3s with arms.hype
 0:07 freeze.chair hold 2s with arms.wave
 """
-
-
-def parse(text):
-    return parse_score(text, "s.txt", **NAMES)
-
-
-def bake_both(text):
-    """(timeline with the overlays, the same score's timeline without them)."""
-    score = parse(text)
-    tl = timeline_for_plan(plan_for(score, LIB), LIB)
-    base = timeline_for_plan(plan_for(replace(score, overlays=()), LIB), LIB)
-    return tl, base
 
 
 @pytest.fixture(scope="module")

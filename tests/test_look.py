@@ -2,7 +2,6 @@
 turn to the target over whatever plays, eased, within the neck limits, off a planted crown."""
 from __future__ import annotations
 
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,12 +10,9 @@ from sequencer.bake.look import FORWARD, look_targets
 from sequencer.core import quat as Q
 from sequencer.core.errors import ScoreError
 from sequencer.core.kinematics import forward_kinematics
-from sequencer.pipeline import library_for, plan_for, timeline_for_plan
-from sequencer.score import parse_score
+from sequencer.pipeline import plan_for, timeline_for_plan
 
-LIB = library_for()
-NAMES = dict(move_names=LIB.requestable_names, group_defaults=LIB.group_defaults,
-             one_shots=LIB.one_shots, max_speeds=LIB.max_speeds, layer_names=list(LIB.layers))
+from overlay_bake import LIB, NAMES, bake_both, parse  # noqa: E402
 
 LOOKS = """title "looks"
 end 0:09
@@ -32,17 +28,6 @@ end 0:11
 0:06 headspin for 3s
 0:06 look at camera for 3s
 """
-
-
-def parse(text):
-    return parse_score(text, "s.txt", **NAMES)
-
-
-def bake_both(text):
-    score = parse(text)
-    tl = timeline_for_plan(plan_for(score, LIB), LIB)
-    base = timeline_for_plan(plan_for(replace(score, overlays=()), LIB), LIB)
-    return tl, base
 
 
 @pytest.fixture(scope="module")
