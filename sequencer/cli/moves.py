@@ -14,17 +14,21 @@ def library_tables(library) -> list:
     from rich.table import Table
 
     st = Table(title="states")
-    for c in ("state", "kind", "frames", "fps", "speed default", "speed max", "group",
-              "exit frames", "description"):
-        st.add_column(c, justify="right" if c in ("frames", "fps", "speed default", "speed max") else "left")
+    numeric = ("frames", "fps", "speed default", "speed max", "rate limit", "crossfade",
+               "entry frame")
+    for c in ("state", "kind", "frames", "fps", "speed default", "speed max", "rate limit",
+              "group", "exit frames", "description"):
+        st.add_column(c, justify="right" if c in numeric else "left")
     for s in library.states.values():
         kind = s.kind + (" (from any)" if s.from_any else "") + ("" if s.requestable else " (internal)")
         if s.hold_frame is not None:
             kind += f" hold@{s.hold_frame}"
         st.add_row(s.name + (" *" if s.name == library.entry else ""), kind, str(s.frames),
-                   f"{s.fps:g}", f"{s.speed_default:g}", f"{s.speed_max:g}", s.group or "",
+                   f"{s.fps:g}", f"{s.speed_default:g}", f"{s.speed_max:g}",
+                   f"{s.rate_cap:g}" + ("" if s.rate_limit is not None else " (=max)"), s.group or "",
                    ", ".join(map(str, s.exit_frames)), s.description)
-    st.caption = f"* entry state; library at {library.fps} fps"
+    st.caption = (f"* entry state; library at {library.fps} fps; rate limit: the physical "
+                  "limit, at any skill (=max: speed max, by default)")
 
     gt = Table(title="groups")
     for c in ("group", "default", "variants", "description"):
@@ -33,11 +37,16 @@ def library_tables(library) -> list:
         gt.add_row(g.name, g.default, ", ".join(g.variants), g.description)
 
     bt = Table(title="bridges")
-    for c in ("from", "to", "clip", "frames", "exit frames", "entry frame", "crossfade"):
-        bt.add_column(c, justify="right" if c in ("frames", "entry frame", "crossfade") else "left")
+    for c in ("from", "to", "clip", "frames", "exit frames", "entry frame", "crossfade",
+              "rate limit"):
+        bt.add_column(c, justify="right" if c in numeric else "left")
     for b in library.bridges:
+        cap = "" if b.is_direct else f"{library.bridge_cap(b):g}" + (
+            "" if b.rate_limit is not None else " (ends)")
         bt.add_row(b.src, b.dst, b.clip or "(direct)", str(b.frames),
-                   ", ".join(map(str, b.exit_frames)), str(b.entry_frame), str(b.crossfade_frames))
+                   ", ".join(map(str, b.exit_frames)), str(b.entry_frame), str(b.crossfade_frames),
+                   cap)
+    bt.caption = "rate limit: the physical limit of the ramp ((ends): the lower of its ends')"
 
     lt = Table(title="limits")
     for c in ("limit", "kind", "rule"):
@@ -52,6 +61,7 @@ def library_tables(library) -> list:
     sk = library.skill
     lt.add_row("skill", "scaling", f"speed x s^{sk.speed_exp:g}, fatigue x s^{sk.fatigue_exp:g}, "
                                    f"s in [{sk.min_skill:g}, {sk.max_skill:g}]")
+    lt.add_row("rate limits", "physical", _rate_rule(library))
     rt = Table(title="longest route")
     for c in ("from", "to", "seconds", "frames", "via"):
         rt.add_column(c, justify="right" if c in ("seconds", "frames") else "left")
@@ -63,6 +73,18 @@ def library_tables(library) -> list:
     rt.caption = (f"{len(library.states)} moves ({requestable} requestable); the time from leaving "
                   "one to arriving in another, as the machine routes it (skill 1, default speeds)")
     return [st, gt, bt, lt, rt]
+
+
+def _rate_rule(library) -> str:
+    """The limits table's line for the physical rate limits (docs/fsm.md)."""
+    from sequencer.checks.motion import ACCEL_MAX, SPEED_MAX
+    declared = sum(1 for s in library.states.values() if s.rate_limit is not None)
+    bridges = [b for b in library.bridges if not b.is_direct]
+    own = sum(1 for b in bridges if b.rate_limit is not None)
+    return (f"any skill: every rate clamped to the rate limit (a speed above it warns); lint "
+            f"11: <= {SPEED_MAX:g} m/s, {ACCEL_MAX:g} m/s². Declared by {declared}/"
+            f"{len(library.states)} states (else speed max), {own}/{len(bridges)} bridges "
+            f"(else the lower end's)")
 
 
 def longest_route_json(library) -> dict | None:

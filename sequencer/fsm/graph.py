@@ -75,12 +75,32 @@ class Graph:
         self._fatigue_scale = self.skill ** scaling.fatigue_exp
         self.fatigue: dict[str, FatigueLimit] = {f.state: f for f in library.fatigue}
 
-    # rates and limits
+    # rates and limits: skill scales a state's speeds, its physical rate limit caps them
+    def rate_cap(self, state: str) -> float:
+        """The state's physical rate limit (``State.rate_cap``; not scaled by skill)."""
+        return self.states[state].rate_cap
+
     def default_rate(self, state: str) -> float:
-        return self.states[state].speed_default * self._speed_scale
+        return min(self.states[state].speed_default * self._speed_scale, self.rate_cap(state))
 
     def max_rate(self, state: str) -> float:
+        """The highest rate the state plays at: its skill-scaled speed_max, capped."""
+        return min(self.ability_rate(state), self.rate_cap(state))
+
+    def ability_rate(self, state: str) -> float:
+        """The skill-scaled speed_max: a request above it is over-speed (the dancer bails);
+        between the cap and it, the request is clamped to the cap (with a warning)."""
         return self.states[state].speed_max * self._speed_scale
+
+    def bridge_cap(self, edge: Edge) -> float:
+        """The bridge's physical rate limit (``MoveLibrary.bridge_cap``; inf when direct)."""
+        return self.library.bridge_cap(edge.bridge)
+
+    def bridge_ramp(self, edge: Edge, rate_from: float, rate_to: float) -> tuple[float, float]:
+        """The bridge's rate ramp from the state it leaves to the one it enters, each end
+        capped at the bridge's rate limit (the states ease to it: sequencer.fsm.seams)."""
+        cap = self.bridge_cap(edge)
+        return min(rate_from, cap), min(rate_to, cap)
 
     def fatigue_limit_s(self, state: str) -> float | None:
         limit = self.fatigue.get(state)
@@ -99,13 +119,13 @@ class Graph:
         return self.states[state].fps * rate / self.fps
 
     def bridge_frames(self, edge: Edge, rate_from: float, rate_to: float) -> int:
-        """A bridge's duration with its rate ramping rate_from -> rate_to (mean rate);
-        0 for a direct edge."""
+        """A bridge's duration with its rate ramping rate_from -> rate_to (mean rate), each
+        capped at the bridge's rate limit; 0 for a direct edge."""
         if edge.direct:
             return 0
         bridge = edge.bridge
-        return max(1, round_half_up(bridge.frames * self.fps
-                                    / (bridge.fps * 0.5 * (rate_from + rate_to))))
+        r0, r1 = self.bridge_ramp(edge, rate_from, rate_to)
+        return max(1, round_half_up(bridge.frames * self.fps / (bridge.fps * 0.5 * (r0 + r1))))
 
     def bridge_crossfade(self, edge: Edge, frames: int) -> int:
         """Score frames over which a bridge that lasts ``frames`` score frames blends in

@@ -29,6 +29,7 @@ from sequencer.fsm.route import find_route
 from sequencer.library.manifest import MoveLibrary
 
 __all__ = ["FROM_ANY_CROSSFADE_S", "check_skill", "apply_min_skill", "is_overspeed", "overspeed_warning",
+           "clamp_warning",
            "overspeed", "fatigue", "rest_return"]
 
 FROM_ANY_CROSSFADE_S = 0.25    # entering a from_any state (bail) blends over this long
@@ -72,15 +73,26 @@ def apply_min_skill(library: MoveLibrary, requests, skill: float, path: str = "<
 # ------------------------------------------------------------------ over-speed
 def is_overspeed(graph: Graph, request: Req, state: str) -> bool:
     """Does the request ask for more than the state's highest speed (at this skill)?"""
-    return request.speed is not None and float(request.speed) > graph.max_rate(state) + EPS
+    return request.speed is not None and float(request.speed) > graph.ability_rate(state) + EPS
 
 
 def overspeed_warning(graph: Graph, request: Req, state: str) -> PlanWarning:
     bails = graph.library.overspeed is not None
     return PlanWarning(f"{state}: speed {float(request.speed):g} is above its highest speed "
-                       f"{graph.max_rate(state):.2f} at skill {graph.skill:g}"
-                       + ("; the dancer bails and recovers" if bails else "; capped"),
-                       request.line)
+                       f"{graph.ability_rate(state):.2f} at skill {graph.skill:g}"
+                       + ("; the dancer bails and recovers" if bails
+                          else f"; capped at {graph.max_rate(state):.2f}"), request.line)
+
+
+def clamp_warning(graph: Graph, request: Req, state: str) -> PlanWarning | None:
+    """A request's ``speed`` within the dancer's ability but above the state's physical
+    rate limit is played at the limit: this warning (at its line) says so; None otherwise."""
+    if request.speed is None or float(request.speed) <= graph.max_rate(state) + EPS \
+            or is_overspeed(graph, request, state):
+        return None
+    return PlanWarning(f"{state}: speed {float(request.speed):g} is above its physical rate "
+                       f"limit {graph.rate_cap(state):.2f} (real breaking's joint speed and "
+                       f"acceleration): plays at {graph.max_rate(state):.2f}", request.line)
 
 
 def overspeed(machine: Machine, playback: Playback, position: int, start: int,
@@ -104,7 +116,7 @@ def overspeed(machine: Machine, playback: Playback, position: int, start: int,
             attempt_end = float(min(ahead) if ahead else state.frames)
     attempt_frames = graph.frames_for(target, attempt_end - entry, highest)
     why = (f"overspeed: speed {float(request.speed):g} is above {target}'s highest "
-           f"{highest:.2f} at skill {graph.skill:g}")
+           f"{graph.ability_rate(target):.2f} at skill {graph.skill:g}")
     segments = []
     if attempt_frames > 0:
         segments.append(make_segment(target, start, start + attempt_frames, state.clip, "move",

@@ -129,7 +129,8 @@ def _dijkstra(graph: Graph, src: str, phase: float, dst: str, src_rate: float, d
             new_legs = legs + (Leg("move", state_name, state.clip, state_phase, exit_frame,
                                    wait, rate),)
             if not edge.direct:
-                ramp = rate if abs(rate - next_rate) < EPS else (rate, next_rate)
+                r0, r1 = graph.bridge_ramp(edge, rate, next_rate)
+                ramp = r0 if abs(r0 - r1) < EPS else (r0, r1)
                 new_legs += (Leg("bridge", edge.name, edge.bridge.clip, 0.0,
                                  float(edge.bridge.frames), bridge_frames, ramp, edge,
                                  graph.bridge_crossfade(edge, bridge_frames)),)

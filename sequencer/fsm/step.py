@@ -20,7 +20,8 @@ from dataclasses import replace
 from sequencer.core.errors import UnreachableMoveError
 from sequencer.core.plan import PlanWarning, Segment
 from sequencer.fsm.graph import EPS, Edge, exit_at_or_after, exit_at_or_before, round_half_up
-from sequencer.fsm.limits import fatigue, is_overspeed, overspeed, overspeed_warning, rest_return
+from sequencer.fsm.limits import (clamp_warning, fatigue, is_overspeed, overspeed,
+                                  overspeed_warning, rest_return)
 from sequencer.fsm.playback import (SETTLE_CYCLES, Machine, Playback, StepResult, close_segment,
                                     diagnostic, make_segment, phase_at, play_to_end, request_rate,
                                     route_segments, trace_entry, unreachable)
@@ -246,14 +247,18 @@ def _retime(machine: Machine, playback: Playback, edge: Edge, exit_frame: float,
 def begin_request(machine: Machine, playback: Playback, position: int, start: int, entry: float,
                   continuing: bool = False) -> StepResult:
     """Request ``machine.requests[position]`` begins at ``start``, entering its state at
-    clip frame ``entry``: as asked, or, above the move's highest speed, through the
+    clip frame ``entry``: as asked (a ``speed`` above the state's physical rate limit
+    clamped to it, with a warning), or, above the move's highest speed, through the
     over-speed limit (capped when the library declares none)."""
     if machine.past_end(start):
         return StepResult(replace(playback, done=True), starts=())
     request = machine.requests[position]
     target = machine.target(request)
     if not is_overspeed(machine.graph, request, target):
-        return _arrive(machine, playback, position, start, entry, continuing)
+        arrived = _arrive(machine, playback, position, start, entry, continuing)
+        clamped = clamp_warning(machine.graph, request, target)
+        return arrived if clamped is None else replace(arrived, warnings=arrived.warnings
+                                                       + (clamped,))
     if machine.graph.library.overspeed is not None:
         return overspeed(machine, playback, position, start, entry)
     capped = _arrive(machine, playback, position, start, entry, continuing)

@@ -12,6 +12,9 @@ Manifest rules (each gives an AssetError naming the file and what is wrong):
     ``frames`` (int >= 2: a loop's cycle length, a one-shot's length).
  3. ``speed_min`` <= ``speed_default`` <= ``speed_max`` (defaults 0.25, 1.0 and 1.5), each
     within ``SPEED_RANGE`` (0.05..10); a state's ``fps`` within 1..480 (a finite number).
+    ``rate_limit`` (a state's or a bridge's physical rate limit, docs/fsm.md; a state's
+    defaults to its speed_max, a bridge's to the lower of its ends') lies in SPEED_RANGE,
+    and a state's is at least its speed_default; a direct edge has none.
     A score asking for less than ``speed_min`` is a located error (a typo for ``speed 1``
     would otherwise play a frozen move).
  4. ``exit_frames`` (loops: frames within the cycle; one-shots: default [frames-1])
@@ -43,6 +46,8 @@ from typing import Mapping
 from sequencer.core.errors import AssetError, did_you_mean
 from sequencer.core.skeleton import ASSETS_DIR
 from sequencer.core.files import read_toml
+from sequencer.library.fields import (_SOURCE, SPEED_MIN_DEFAULT, SPEED_RANGE, _err, _ints, _num,
+                                      _tables, _text, _where)
 from sequencer.library.layers import LOOK_DEFAULTS, Layer, LookSetup, load_layers, load_look
 
 __all__ = ["State", "Group", "Bridge", "FatigueLimit", "OverspeedLimit", "SkillScaling",
@@ -75,6 +80,8 @@ class State:
                    request plays ``skill_fallback`` instead, with a warning, or is refused
                    when there is none (sequencer.fsm.limits.apply_min_skill)
     skill_fallback : the state played instead below ``min_skill`` (None: refused)
+    rate_limit   : the physical rate limit: the highest play rate at which the clip stays
+                   within real breaking (lint check 11), at any skill; None: speed_max
     """
     name: str
     kind: str
@@ -94,10 +101,16 @@ class State:
     speed_min: float = 0.25
     min_skill: float | None = None
     skill_fallback: str | None = None
+    rate_limit: float | None = None
 
     @property
     def is_loop(self) -> bool:
         return self.kind == "loop"
+
+    @property
+    def rate_cap(self) -> float:
+        """The highest rate the machine plays it at, at any skill (rule 3)."""
+        return self.speed_max if self.rate_limit is None else self.rate_limit
 
 
 @dataclass(frozen=True)
@@ -121,6 +134,8 @@ class Bridge:
                   the pose the dancer leaves; the state machine scales them like the
                   bridge's duration (docs/fsm.md)
     fps         : the bridge clip's frame rate (defaults to the library's)
+    rate_limit  : the physical rate limit of the clip (lint check 11); None: the lower of
+                  its two ends' (``MoveLibrary.bridge_cap``)
     """
     src: str                   # the state it leaves
     dst: str                   # the state it enters
@@ -130,6 +145,7 @@ class Bridge:
     entry_frame: int = 0
     crossfade_frames: int = 0
     fps: float = 30.0
+    rate_limit: float | None = None
 
     @property
     def is_direct(self) -> bool:
@@ -206,6 +222,15 @@ class MoveLibrary:
     def max_speeds(self) -> dict[str, float]:
         return {n: s.speed_max for n, s in self.states.items()}
 
+    def bridge_cap(self, bridge: Bridge) -> float:
+        """The highest rate a bridge's ramp plays at: its ``rate_limit``, else the lower of
+        its two ends' ``State.rate_cap`` (a direct edge plays nothing: inf)."""
+        if bridge.is_direct:
+            return math.inf
+        if bridge.rate_limit is not None:
+            return bridge.rate_limit
+        return min(self.states[bridge.src].rate_cap, self.states[bridge.dst].rate_cap)
+
     def resolve_name(self, name: str) -> str:
         """State name for a requested name (a group gives its default variant)."""
         if name in self.groups:
@@ -265,56 +290,6 @@ class MoveLibrary:
                                  + (", or rebuild the user library" if self.user_clip_dirs else "") + ")")
             out[n] = load_clip(found)
         return out
-
-
-def _err(path, msg) -> AssetError:
-    return AssetError(f"{path}: {msg}")
-
-
-def _ints(v, path, what) -> tuple[int, ...]:
-    if not isinstance(v, list) or not all(isinstance(x, int) and not isinstance(x, bool) for x in v):
-        raise _err(path, f"{what} must be a list of integers")
-    return tuple(v)
-
-
-#: play-rate multipliers a manifest may declare (speed_min, speed_default, speed_max)
-SPEED_RANGE = (0.05, 10.0)
-#: the default lowest speed a score may ask for (a state may declare its own speed_min)
-SPEED_MIN_DEFAULT = 0.25
-#: a user's own manifest entries carry this key (their file, for messages); not TOML
-_SOURCE = "\0source"
-
-
-def _num(d, key, default, path, what, lo=None, hi=None):
-    v = d.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise _err(path, f"{what}: {key} must be a finite number, not {v!r}")
-    if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise _err(path, f"{what}: {key} = {v!r} is outside {lo:g}..{hi:g}")
-    return float(v)
-
-
-def _text(d, key, path, what, default=None, required=False):
-    """d[key] as text (default when absent); a list or a number is an error."""
-    v = d.get(key, default)
-    if v is None and not required:
-        return None
-    if not isinstance(v, str) or (required and not v):
-        raise _err(path, f"{what}: {key} must be text, not {v!r}")
-    return v
-
-
-def _tables(data, key, path) -> list[dict]:
-    """The [[key]] entries, each a table."""
-    v = data.get(key, [])
-    if not isinstance(v, list) or not all(isinstance(e, dict) for e in v):
-        raise _err(path, f"[[{key}]] must be an array of tables")
-    return v
-
-
-def _where(entry: dict, path: Path) -> Path:
-    """The file an entry came from (a user manifest's, or ``path``)."""
-    return entry.get(_SOURCE, path)
 
 
 def _check_user_header(ed: dict, e: Path) -> None:
@@ -406,6 +381,7 @@ def _load_states(data: dict, path: Path, fps: int) -> dict[str, State]:
         smin = _num(sd, "speed_min", min(SPEED_MIN_DEFAULT, sdef), path, what, *SPEED_RANGE)
         if not smin <= sdef <= smax:
             raise _err(path, f"{what}: need speed_min <= speed_default <= speed_max")
+        cap = _rate_limit(sd, path, what, sdef)
         states[name] = State(name=name, kind=kind, clip=_text(sd, "clip", path, what, name, True),
                              frames=frames,
                              exit_frames=tuple(sorted(set(ex))), speed_default=sdef, speed_max=smax,
@@ -420,7 +396,7 @@ def _load_states(data: dict, path: Path, fps: int) -> dict[str, State]:
                              floor_entry_frame=_frame_or_none(sd, "floor_entry_frame", frames, path, name),
                              min_skill=(None if sd.get("min_skill") is None
                                         else _num(sd, "min_skill", None, path, what, 0.0, 100.0)),
-                             skill_fallback=_text(sd, "skill_fallback", path, what))
+                             skill_fallback=_text(sd, "skill_fallback", path, what), rate_limit=cap)
     return states
 
 
@@ -490,10 +466,24 @@ def _load_bridges(data: dict, path: Path, states: dict[str, State], fps: int,
         if not isinstance(entry_f, int) or not 0 <= entry_f < states[dst].frames:
             raise _err(path, f"bridge {src}->{dst}: entry_frame {entry_f!r} outside {dst}'s frames")
         clip = "" if frames == 0 else _text(bd, "clip", path, f"bridge {src}->{dst}", f"{src}.to.{dst}", True)
+        what = f"bridge {src}->{dst}"
+        if frames == 0 and "rate_limit" in bd:
+            raise _err(path, f"{what}: a direct edge (frames = 0) plays no clip: no rate_limit")
         bridges.append(Bridge(src, dst, clip, frames, tuple(sorted(set(ex))), entry_f,
-                              _bridge_crossfade(bd, frames, crossfade, path, f"bridge {src}->{dst}"),
-                              _num(bd, "fps", fps, path, f"bridge {src}->{dst}", 1.0, 480.0)))
+                              _bridge_crossfade(bd, frames, crossfade, path, what),
+                              _num(bd, "fps", fps, path, what, 1.0, 480.0),
+                              _rate_limit(bd, path, what)))
     return tuple(bridges)
+
+
+def _rate_limit(d: dict, path: Path, what: str, least: float = 0.0) -> float | None:
+    """Rule 3: an entry's ``rate_limit`` (None when absent: the documented default)."""
+    if d.get("rate_limit") is None:
+        return None
+    v = _num(d, "rate_limit", None, path, what, *SPEED_RANGE)
+    if v < least:
+        raise _err(path, f"{what}: rate_limit {v:g} is below its speed_default {least:g}")
+    return v
 
 
 def _crossfade(table: dict, path: Path, what: str, default: int = 0) -> int:
