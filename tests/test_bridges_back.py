@@ -1,0 +1,152 @@
+"""Issue 21 (routes of about 2 s at most) and issue 15 (the lint bar), helper HC's bridges
+between the back moves and the hub: backspin.to.footwork (20 frames: a back shoulder roll
+out of the spin onto the hands) and footwork.to.backspin (20 frames: a dive over the
+hands into a shoulder roll onto the back). Each is in the library within its length,
+rebuilt from its key file it is the committed clip, it lints clean (check 11 included),
+the machine routes through it, and a small score through it bakes with no speed,
+acceleration or skating warning."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from clip_lint import lint_clips
+
+from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all
+from sequencer.core.clip import load_clip
+from sequencer.core.kinematics import forward_kinematics
+
+from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
+
+# clip -> (from state, to state, the most frames it may have: issue 21's route table)
+BRIDGES = {
+    "backspin.to.footwork": ("backspin", "footwork.sixstep", 20),
+    "footwork.to.backspin": ("footwork.sixstep", "backspin", 20),
+}
+ENDS = ("backspin", "footwork.sixstep")
+
+
+@pytest.fixture(scope="module")
+def report(sk, library):
+    return lint_clips(library, sk, tuple(BRIDGES) + ENDS)
+
+
+def _bridge(library, name):
+    found = [b for b in library.bridges if b.clip == name]
+    assert len(found) == 1, (name, found)
+    return found[0]
+
+
+# ----------------------------------------------------------------------------- the library
+@pytest.mark.parametrize("name", BRIDGES)
+def test_it_is_in_the_library_within_its_length(name, library):
+    src, dst, most = BRIDGES[name]
+    b = _bridge(library, name)
+    assert (b.src, b.dst) == (src, dst)
+    assert 0 < b.frames <= most, (name, b.frames)
+    assert (KEYS_DIR / f"{name}.toml").is_file() and (BUILT_DIR / f"{name}.npz").is_file()
+    clip = load_clip(BUILT_DIR / f"{name}.npz")
+    assert clip.num_frames == b.frames + 1          # both ends' poses included
+
+
+def test_they_leave_and_enter_the_six_step_on_its_cycle(library):
+    """The six-step is left at and entered on its frame 0, so its right-foot accents
+    (10, 28, 46: assets/accents.toml) keep their place in the cycle."""
+    assert _bridge(library, "footwork.to.backspin").exit_frames == (0,)
+    assert _bridge(library, "backspin.to.footwork").entry_frame == 0
+
+
+def test_the_committed_clips_are_what_their_key_files_build(sk, library):
+    """Rebuilt from their key files (at the manifest's lengths) they match the committed
+    clips, within build_compare's tolerance (builds differ in the last bit across CPUs)."""
+    built = build_all(library, sk, only=set(BRIDGES))
+    for name in BRIDGES:
+        assert_same_clip(built[name], load_clip(BUILT_DIR / f"{name}.npz"), name)
+
+
+# ----------------------------------------------------------------------------- the linter
+def test_they_lint_clean(report):
+    """Bridge ends (2 cm) and the step across each cut, floor, joints, speed (12 m/s),
+    acceleration (270 m/s^2), skating (5 %), and check 11 on their edges (the rate a
+    bridge plays at times its fastest joint): no violation names them or their edges."""
+    labels = set(BRIDGES) | {f"{s}->{d}" for s, d, _ in BRIDGES.values()}
+    bad = [v.format() for v in report.violations if v.check != "graph" and v.clip in labels]
+    assert bad == []
+    rows = {r.clip: r for r in report.rows}
+    for name in BRIDGES:
+        r = rows[name]
+        assert r.speed_m_s <= 12.0 and r.accel_m_s2 <= 270.0 and r.skate_pct <= 5.0, name
+        assert r.bridge_cm is not None and r.bridge_cm <= 2.0, name
+        assert r.velocity_cm is not None and r.velocity_cm <= 2.0, name
+
+
+def _track(sk, name):
+    c = load_clip(BUILT_DIR / f"{name}.npz")
+    p = forward_kinematics(sk, c.rotations, c.root_translation)[0]
+    return lambda joint: p[:, sk.index(joint)]
+
+
+def test_out_of_the_backspin_it_rolls_back_over_a_shoulder_onto_the_hands(sk):
+    """What the sheet shows, measured: it starts tucked on the upper back (the knees above
+    the hips, the shoulders lowest), goes over backwards with the hips high over the head
+    and a shoulder, not the crown alone, on the floor (f10), and ends crouched on both
+    hands with the head above the hips."""
+    j = _track(sk, "backspin.to.footwork")
+    hips, head = j("spine_1_base")[:, 1], j("head")[:, 1]
+    knees = np.maximum(j("knee_l")[:, 1], j("knee_r")[:, 1])
+    shoulder = np.minimum(j("shoulder_l")[:, 1], j("shoulder_r")[:, 1])
+    assert knees[0] > hips[0] + 0.15 and shoulder[0] < hips[0]           # the tuck
+    assert hips[10] > head[10] + 0.3                                      # over the top
+    assert shoulder[10] <= 0.08                                           # on the shoulder
+    palms = np.minimum(j("palm_l")[:, 1], j("palm_r")[:, 1])
+    assert palms[-1] < 0.05 and head[-1] > hips[-1] + 0.15                # the crouch
+
+
+def test_into_the_backspin_it_dives_over_the_hands_into_a_shoulder_roll(sk):
+    """What the sheet shows, measured: from the crouch (the head above the hips) the hips
+    go up over the head with the left shoulder down (f10: a forward shoulder roll), and it
+    lands tucked on the upper back, the knees above the hips."""
+    j = _track(sk, "footwork.to.backspin")
+    hips, head = j("spine_1_base")[:, 1], j("head")[:, 1]
+    assert head[0] > hips[0] + 0.15
+    assert hips[10] > head[10] + 0.3
+    assert j("shoulder_l")[10, 1] <= 0.1
+    knees = np.maximum(j("knee_l")[:, 1], j("knee_r")[:, 1])
+    assert knees[-1] > hips[-1] + 0.15
+
+
+# ----------------------------------------------------------------------------- the machine
+@pytest.mark.parametrize("name", BRIDGES)
+def test_the_machine_routes_through_it(name, library):
+    from sequencer.fsm.graph import Graph
+    from sequencer.fsm.route import route_after_leaving
+    src, dst, most = BRIDGES[name]
+    route = route_after_leaving(Graph(library), src, dst)
+    assert [e.bridge.clip for e in route.edges] == [name]
+    assert route.after_frames <= most
+
+
+SCORES = {
+    "backspin.to.footwork": "0:00 toprock\n0:02 footwork.sixstep\n0:04 backspin for 2s\n0:07 footwork.sixstep\n",
+    "footwork.to.backspin": "0:00 toprock\n0:02 footwork.sixstep\n0:04 backspin for 2s\n0:07 footwork.sixstep\n",
+}
+
+
+@pytest.mark.parametrize("name", BRIDGES)
+def test_a_score_through_it_bakes_clean(name, library):
+    """Measured on the baked timeline as tests/test_scores_quality.py does: no bake-check
+    warning about speed, acceleration or skating, skate <= 5 %; baked twice, the same."""
+    from sequencer.api import bake, parse_score, resolve
+    from sequencer.checks.thresholds import THRESHOLDS
+    from sequencer.pipeline import with_bake_checks
+    plan = resolve(parse_score(SCORES[name], library=library), library)
+    clips = [s.clip for s in plan.segments]
+    assert name in clips, (name, clips)
+    figures: dict = {}
+    checked = with_bake_checks(plan, library, figures)
+    motion = [w.message for w in checked.warnings if w.message.startswith("bake check")
+              and ("m/s" in w.message or "skating" in w.message)]
+    assert motion == []
+    assert figures["speed_m_s"] <= 12.0
+    assert figures["skate_ratio"] <= THRESHOLDS["skate_ratio_max"]
+    a, b = bake(plan, library), bake(plan, library)
+    assert np.array_equal(a.rotations, b.rotations)
