@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from score_cache import baked, resolved  # tests/score_cache.py: one resolve/bake a session
 from sequencer.checks.thresholds import THRESHOLDS
-from sequencer.pipeline import resolve_score, timeline_for_plan, with_bake_checks
+from sequencer.pipeline import with_bake_checks
 
 SCORES = sorted((Path(__file__).resolve().parent.parent / "scores").glob("*.txt"))
 SKATE_MAX = THRESHOLDS["skate_ratio_max"]
@@ -17,7 +18,7 @@ SKATE_MAX = THRESHOLDS["skate_ratio_max"]
 
 @pytest.mark.parametrize("score", SCORES, ids=[p.stem for p in SCORES])
 def test_the_score_bakes_within_the_limits_of_real_breaking(score):
-    _, lib, plan = resolve_score(score)
+    _, lib, plan = resolved(score)
     figures: dict = {}
     checked = with_bake_checks(plan, lib, figures)
     motion = [w.message for w in checked.warnings if w.message.startswith("bake check:")
@@ -29,7 +30,6 @@ def test_the_score_bakes_within_the_limits_of_real_breaking(score):
 @pytest.mark.parametrize("score", SCORES, ids=[p.stem for p in SCORES])
 def test_the_director_keeps_the_whole_dancer_in_frame(score):
     from sequencer.render.camera_track import timeline_framing
-    _, lib, plan = resolve_score(score)
-    tl = timeline_for_plan(plan, lib)
+    tl = baked(score)
     rep = timeline_framing(tl)
     assert rep.ok, rep.describe(tl.skeleton.names)

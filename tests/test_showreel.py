@@ -4,23 +4,23 @@ where the bridges allow, with a layer, a look and the director's camera (issue 2
 baked motion and framing are checked with every score's in tests/test_scores_quality.py."""
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 
-from sequencer.pipeline import library_for, plan_for, score_for
+from score_cache import resolved  # tests/score_cache.py
 
 SHOWREEL = Path(__file__).resolve().parent.parent / "scores" / "showreel.txt"
 
 
-@lru_cache(maxsize=1)   # the beat search (sync beats) resolves the score many times: once here
 def plan():
-    lib = library_for()
-    return lib, plan_for(score_for(SHOWREEL, lib), lib)
+    """(library, plan): the beat search (sync beats) resolves the score many times, so it is
+    resolved once per session, shared with tests/test_scores_quality.py."""
+    _, lib, p = resolved(SHOWREEL)
+    return lib, p
 
 
 def test_showreel_plan_plays_every_state_of_the_library_its_skill_allows():
     lib, p = plan()
-    skill = score_for(SHOWREEL, lib).skill
+    skill = resolved(SHOWREEL)[0].skill
     allowed = {n for n, st in lib.states.items() if (st.min_skill or 0) <= skill}
     assert len(allowed) >= 20
     assert {s.state for s in p.segments if s.kind == "move"} == allowed
