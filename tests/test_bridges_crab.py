@@ -1,8 +1,8 @@
 """Issue 21 (routes of about 2 s at most) and issue 15 (the lint bar), helper HB's bridges
 between the flare, the swipe and the hub: flare.to.footwork (18 frames: out of the flare's
 right side the legs come down over the supporting hand into the six-step) and
-swipe.to.footwork (18 frames: from the crab the swipe lands in, the body pushes up over
-the feet and turns down onto the hands). Each is in the library within its length,
+swipe.to.footwork (18 frames: from the crab the swipe lands in, the body pushes up onto
+the feet, low, turns on the right foot and drops onto the hands). Each is in the library within its length,
 rebuilt from its key file it is the committed clip, it lints clean (check 11 included),
 the machine routes through it, what its sheet shows is measured, and a small score
 through it bakes with no speed, acceleration or skating warning."""
@@ -21,8 +21,9 @@ from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path
 # clip -> (from state, to state, the most frames it may have: issue 21's route table)
 BRIDGES = {
     "flare.to.footwork": ("flare", "footwork.sixstep", 24),
+    "swipe.to.footwork": ("swipe", "footwork.sixstep", 24),
 }
-ENDS = ("flare", "footwork.sixstep")
+ENDS = ("flare", "swipe", "footwork.sixstep")
 
 
 @pytest.fixture(scope="module")
@@ -60,6 +61,13 @@ def test_the_flare_is_left_on_its_side_and_the_six_step_entered_before_its_exit(
     b = _bridge(library, "flare.to.footwork")
     assert b.exit_frames == (24,) and b.entry_frame == 50
     assert library.states["footwork.sixstep"].frames - b.entry_frame <= 4
+
+
+def test_the_swipe_is_left_in_its_crab_and_the_six_step_entered_on_its_exit(library):
+    """swipe.to.footwork leaves the swipe in the crab it lands in (f18: the feet down
+    since f16, the swipe's accent) and enters the six-step at its frame 0."""
+    b = _bridge(library, "swipe.to.footwork")
+    assert b.exit_frames == (18,) and b.entry_frame == 0
 
 
 def test_the_committed_clips_are_what_their_key_files_build(sk, library):
@@ -118,6 +126,22 @@ def test_the_flare_comes_down_over_its_supporting_hand(sk):
     assert p[-1, sk.index("spine_1_base"), 1] < 0.35
 
 
+def test_the_swipe_turns_down_on_its_right_foot_low(sk):
+    """What the sheet shows, measured: the right foot holds its crab spot on the floor
+    the whole bridge (the six-step is placed so its right foot's step is that spot); the
+    push up off the crab stays low (the hips under 0.75 m: a crouch, not standing up);
+    the right hand comes down (within 3 cm of the floor from f16; the left is in the air
+    as the six-step has it at its f0) and the bridge ends in the six-step's crouch (the
+    hips under 0.35 m)."""
+    p = _positions(sk, "swipe.to.footwork")
+    foot = p[:, sk.index("foot_r")]
+    assert np.abs(foot[:, 1] - sk.radius[sk.index("foot_r")]).max() <= 0.02
+    assert np.linalg.norm(foot[:, [0, 2]] - foot[0, [0, 2]], axis=1).max() <= 0.02
+    hips = p[:, sk.index("spine_1_base"), 1]
+    assert hips.max() < 0.75 and hips[-1] < 0.35
+    assert p[16:, sk.index("palm_r"), 1].max() - sk.radius[sk.index("palm_r")] <= 0.03
+
+
 # ----------------------------------------------------------------------------- the machine
 @pytest.mark.parametrize("name", BRIDGES)
 def test_the_machine_routes_through_it(name, library):
@@ -131,6 +155,11 @@ def test_the_machine_routes_through_it(name, library):
 
 SCORES = {
     "flare.to.footwork": "0:00 toprock\n0:02 flare x2\n0:06 footwork.sixstep\n",
+    # (the swipe's own feet bake past 270 m/s^2 when it plays at rate 1.00: its 25 fps
+    # clip resampled at 30 fps, whatever bridge follows, HD's note in tests/test_bridges_misc
+    # .py; asked at 0:09.5 the swipes play at the rate scores/swipe.txt's do, 0.98)
+    "swipe.to.footwork": ("0:00 toprock\n0:03 windmill for 2s\n0:05.5 swipe x2\n"
+                          "0:09.5 footwork.sixstep\n"),
 }
 
 
