@@ -25,7 +25,8 @@ def library_tables(library) -> list:
             kind += f" hold@{s.hold_frame}"
         st.add_row(s.name + (" *" if s.name == library.entry else ""), kind, str(s.frames),
                    f"{s.fps:g}", f"{s.speed_default:g}", f"{s.speed_max:g}",
-                   f"{s.rate_cap:g}" + ("" if s.rate_limit is not None else " (=max)"), s.group or "",
+                   f"{s.rate_cap:g}" + ("" if s.rate_limit is not None else " (=max)"),
+                   s.group or "",
                    ", ".join(map(str, s.exit_frames)), s.description)
     st.caption = (f"* entry state; library at {library.fps} fps; rate limit: the physical "
                   "limit, at any skill (=max: speed max, by default)")

@@ -5,14 +5,20 @@ and play so that their accents land on the score's beat grid.
 (``assets/accents.toml``: a step, a freeze's lock, a windmill's cycle start, a headspin
 push; clip frames). The machine resolves the score once as written; then, request by
 request in time order, every start frame within a beat of where that plan started it
-(``_window``; only later when it was late, since the routes cannot start it sooner) is
-tried, each with the play rate ``sequencer.music.accents.fit_frames`` gives from there
+(``_window``; only up to a beat later when it was late, since the routes cannot start it
+sooner) is tried, each with the play rate ``sequencer.music.accents.fit_frames`` gives from there
 (from the default less ``RETIME_TOLERANCE`` up to the state's highest speed; a ``speed``
 the score gives is kept). The machine resolves each candidate (it runs in milliseconds,
 so the routes, the retiming and the limits are all applied exactly instead of being
 modelled) and the candidate whose whole plan lands the most accents within a frame of a
-beat (less one for each request pushed more than a beat past its time, then the least
-total error) is kept. Two sweeps (``SWEEPS``).
+beat (then the least total error) is kept. Two sweeps (``SWEEPS``). A candidate that
+starts any request more than a beat after its asked time (or after where the plan as
+written started it, when its route alone makes it later), or not at all, is not kept
+(``_bounds``): slowing a move to its beat never holds the next one back. The final plan
+counts lateness from the score's time (``Req.asked``); on the beat, up to a beat of it is
+no lateness (``Req.slack``).
+After a one-shot (which cannot wait) a move begins where the one-shot ends, whatever
+frame the search gives it: its rate is then fitted again from where it began.
 
 While an on-beat loop plays, a departure's retime goes into its tail only
 (sequencer.fsm.step), so the accents before it stay where the fit put them.
@@ -118,8 +124,8 @@ def _offsets(st, accents, segs) -> list[float]:
 
 
 def _window(graph: Graph, grid: BeatGrid, target: str, first, fps: int) -> tuple[int, int]:
-    """The start frames a request may take: within half a beat of where the unsynced plan
-    started it; a whole beat later when it was late there (the routes cannot start it
+    """The start frames a request may take: within a beat of where the unsynced plan
+    started it; only up to a beat later when it was late there (the routes cannot start it
     sooner); only that frame when it continues a state already playing from frame 0."""
     centre = first.start_frame
     period = 60.0 / grid.local_tempo(centre / fps + grid.offset)
@@ -127,7 +133,7 @@ def _window(graph: Graph, grid: BeatGrid, target: str, first, fps: int) -> tuple
     if centre == 0 and target == graph.library.entry:
         return 0, 0                      # the dancer begins in it: its phase is fixed
     if (first.late_frames or 0) > 0:
-        return centre, centre + 2 * w
+        return centre, centre + w        # (``_bounds``: no later than a beat past it)
     return max(0, centre - w), centre + w
 
 
@@ -163,8 +169,10 @@ def sync_to_beats(score, library, reqs, run, plan: Plan) -> Plan:
     Search: request by request in time order, every start frame of its window
     (``_window``), each with the rate ``fit_frames`` gives from there; the machine
     resolves each candidate and the one whose whole plan hits the most beats (then the
-    least total error) is kept. Two sweeps. The machine runs in milliseconds, so the
-    search is exact about routes, retiming and limits instead of modelling them."""
+    least total error) is kept, among those that start no request later than its bound
+    (``_bounds``: a beat after its asked time, or after the unsynced plan's start when the
+    routes make it later). Two sweeps. The machine runs in milliseconds, so the search is
+    exact about routes, retiming and limits instead of modelling them."""
     grid = grid_for(score)
     on = {r.index for r in score.requests if r.on_beat or score.sync_beats}
     if grid is None or not on:
@@ -173,23 +181,22 @@ def sync_to_beats(score, library, reqs, run, plan: Plan) -> Plan:
     graph = Graph(library, score.skill, plan.fps)
     originals = {r.index: r for r in reqs}
     explicit = {r.index for r in score.requests if r.on_beat}
-    reqs = list(reqs)
+    beat_frames = 60.0 / grid.tempo * plan.fps
     unsynced = plan.requests
+    # lateness is counted from the score's time; on the beat, up to a beat is no lateness
+    reqs = [replace(r, asked=r.frame, slack=int(beat_frames), late_why=_late_why(u, plan.fps))
+            if r.index in on else r for r, u in zip(reqs, unsynced)]
+    bounds = _bounds(reqs, unsynced, beat_frames)
     order = sorted(range(len(reqs)), key=lambda i: (reqs[i].frame, reqs[i].index))
 
-    beat_frames = 60.0 / grid.tempo * plan.fps
+    def scored(rs):
+        p = run(rs)
+        if any(r.index in bounds and (r.start_frame is None or r.start_frame > bounds[r.index])
+               for r in p.requests):
+            return None, p               # it holds a request back: not a candidate
+        return _score(measure_accents(p, library, rs, on, table, grid)[0]), p
 
-    def scored(rs, p=None):
-        p = run(rs) if p is None else p
-        # a request pushed more than a beat past where the unsynced plan started it
-        # costs as much as an accent: the score's times still matter
-        late = sum(1 for r, u in zip(p.requests, unsynced)
-                   if r.start_frame is not None and u.start_frame is not None
-                   and r.start_frame > u.start_frame + beat_frames)
-        key = _score(measure_accents(p, library, rs, on, table, grid)[0])
-        return (key[0] - late, key[1]), p
-
-    best_key, plan = scored(reqs, plan)
+    best_key, plan = scored(reqs)
     for _ in range(SWEEPS):
         improved = False
         for pos in order:
@@ -198,22 +205,54 @@ def sync_to_beats(score, library, reqs, run, plan: Plan) -> Plan:
             if req.index not in on or not table.get(target) or unsynced[pos].start_frame is None:
                 continue
             lo, hi = _window(graph, grid, target, unsynced[pos], plan.fps)
+            refitted: set[int] = set()
             for frame in range(lo, hi + 1):
-                speed = _speed_for(graph, grid, plan, req, originals[req.index], target,
-                                   table[target], frame)
-                trial = list(reqs)
-                trial[pos] = replace(req, frame=frame,
-                                     speed=req.speed if speed is None else speed)
-                try:
-                    key, p = scored(trial)
-                except SequencerError:
-                    continue                 # that start cannot be routed: not a candidate
-                if key > best_key:
-                    best_key, plan, reqs, improved = key, p, trial, True
+                fit_at = frame
+                while fit_at is not None:
+                    speed = _speed_for(graph, grid, plan, req, originals[req.index], target,
+                                       table[target], fit_at)
+                    trial = list(reqs)
+                    trial[pos] = replace(req, frame=frame,
+                                         speed=req.speed if speed is None else speed)
+                    try:
+                        key, p = scored(trial)
+                    except SequencerError:
+                        break                # that start cannot be routed: not a candidate
+                    if key is not None and key > best_key:
+                        best_key, plan, reqs, improved = key, p, trial, True
+                    # the move began elsewhere (after a one-shot, which cannot wait): fit
+                    # the rate to where it began, once per such start
+                    began = p.requests[pos].start_frame
+                    fit_at = None
+                    if began is not None and began != frame and began not in refitted \
+                            and speed is not None and fit_at != began:
+                        refitted.add(began)
+                        fit_at = began
         if not improved:
             break
     records, warnings = measure_accents(plan, library, reqs, on, table, grid, explicit)
     return replace(plan, accents=tuple(records), warnings=tuple(plan.warnings) + tuple(warnings))
+
+
+def _late_why(first, fps) -> str:
+    """What an on-beat request's lateness warning says: the beat search starts it at most a
+    beat after its time, or after where the routes alone start it (``_bounds``), so past a
+    beat it is late because of its route, as the unsynced plan was."""
+    late = first.late_frames or 0
+    why = "more than the beat it may wait on the beat"
+    return f"{why}: its route alone starts it {late / fps:.2f} s late" if late > 0 else why
+
+
+def _bounds(reqs, unsynced, beat_frames: float) -> dict[int, float]:
+    """request index -> the latest frame the beat search may start it at: a beat after
+    the score's time, or after where the unsynced plan started it when that is later (the
+    routes cannot start it sooner). A candidate that starts any request later (an earlier
+    move slowed to its beat pushing it back), or not at all, is not kept."""
+    out = {}
+    for req, first in zip(reqs, unsynced):
+        if first.start_frame is not None:
+            out[req.index] = max(req.asked_frame, first.start_frame) + beat_frames + 1e-9
+    return out
 
 
 def _score(records) -> tuple:

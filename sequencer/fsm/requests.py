@@ -31,6 +31,14 @@ class Req:
     source_line: str | None = None
     written: str | None = None        # the name as written (for diagnostics)
     on_beat: bool = False             # on beat / sync beats: its rate is fitted to the beat
+    asked: int | None = None          # the score's frame, when the beat search moved ``frame``
+    slack: int = 0                    # frames after ``asked`` it may start with no warning
+    late_why: str = ""                # what its lateness warning adds (the beat search's note)
+
+    @property
+    def asked_frame(self) -> int:
+        """The frame the score asked for (lateness is counted from it)."""
+        return self.frame if self.asked is None else self.asked
 
     @classmethod
     def from_request(cls, request: Request) -> "Req":

@@ -151,8 +151,10 @@ def _hms(seconds: float) -> str:
 
 
 def _request_results(machine: Machine, collected: _Collected, frames: int) -> list[RequestResult]:
-    """Each request's start and lateness; a warning for each late or unreached one
-    (added to ``collected.warnings``)."""
+    """Each request's start and lateness from the frame the score asked (``Req.asked_frame``:
+    the beat search may have moved the frame the machine aimed at); a warning for each
+    request later than its ``slack`` (on beat: a beat), or unreached (added to
+    ``collected.warnings``)."""
     fps = machine.graph.fps
     results = []
     for position, request in enumerate(machine.requests):
@@ -160,15 +162,18 @@ def _request_results(machine: Machine, collected: _Collected, frames: int) -> li
         start = collected.starts.get(position)
         if start is not None and start >= frames:
             start = None
-        late = None if start is None else start - request.frame
-        results.append(RequestResult(request.index, request.line, target, request.frame, start,
+        asked = request.asked_frame
+        late = None if start is None else start - asked
+        results.append(RequestResult(request.index, request.line, target, asked, start,
                                      late, None if late is None else round(late / fps, 4)))
         if start is None:
             collected.warnings.append(PlanWarning(
                 f"{target} is never reached: the plan ends first", request.line))
-        elif late > 0:
+        elif late > request.slack:
             collected.warnings.append(PlanWarning(
-                f"{target} starts {late / fps:.2f} s ({late} frames) late", request.line))
+                f"{target} starts {late / fps:.2f} s ({late} frames) late"
+                + (f" ({request.late_why})" if request.late_why else ""),
+                request.line))
     return results
 
 
