@@ -2,7 +2,9 @@
 between the flare, the swipe and the hub: flare.to.footwork (18 frames: out of the flare's
 right side the legs come down over the supporting hand into the six-step) and
 swipe.to.footwork (18 frames: from the crab the swipe lands in, the body pushes up onto
-the feet, low, turns on the right foot and drops onto the hands). Each is in the library within its length,
+the feet, low, turns on the right foot and drops onto the hands) and footwork.to.swipe
+(20 frames: the right leg kicks through, the hips turn over belly up and the body sits back
+into the swipe's crab, pivoting on the left foot). Each is in the library within its length,
 rebuilt from its key file it is the committed clip, it lints clean (check 11 included),
 the machine routes through it, what its sheet shows is measured, and a small score
 through it bakes with no speed, acceleration or skating warning."""
@@ -22,6 +24,7 @@ from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path
 BRIDGES = {
     "flare.to.footwork": ("flare", "footwork.sixstep", 24),
     "swipe.to.footwork": ("swipe", "footwork.sixstep", 24),
+    "footwork.to.swipe": ("footwork.sixstep", "swipe", 24),
 }
 ENDS = ("flare", "swipe", "footwork.sixstep")
 
@@ -68,6 +71,13 @@ def test_the_swipe_is_left_in_its_crab_and_the_six_step_entered_on_its_exit(libr
     since f16, the swipe's accent) and enters the six-step at its frame 0."""
     b = _bridge(library, "swipe.to.footwork")
     assert b.exit_frames == (18,) and b.entry_frame == 0
+
+
+def test_the_six_step_is_left_at_its_home_into_the_swipes_crab(library):
+    """footwork.to.swipe leaves the six-step at its frame 0 (its accents keep their place)
+    and enters the swipe at its f0, in the crab before its right hand plants (f5)."""
+    b = _bridge(library, "footwork.to.swipe")
+    assert b.exit_frames == (0,) and b.entry_frame == 0
 
 
 def test_the_committed_clips_are_what_their_key_files_build(sk, library):
@@ -142,6 +152,26 @@ def test_the_swipe_turns_down_on_its_right_foot_low(sk):
     assert p[16:, sk.index("palm_r"), 1].max() - sk.radius[sk.index("palm_r")] <= 0.03
 
 
+def test_the_six_step_sits_back_into_the_crab_on_its_left_foot(sk):
+    """What the sheet shows, measured: the left foot holds its spot on the floor the whole
+    bridge (it turns on it); the left hand takes the weight while the right leg kicks
+    through (on the floor, still, over f8-11); the body turns over from belly down to belly
+    up (the chest's forward axis from pointing at the floor to pointing up), low (the hips
+    under 0.75 m)."""
+    from sequencer.core import quat as Q
+    c = load_clip(BUILT_DIR / "footwork.to.swipe.npz")
+    p, w = forward_kinematics(sk, c.rotations, c.root_translation)
+    foot = p[:, sk.index("foot_l")]
+    assert np.abs(foot[:, 1] - sk.radius[sk.index("foot_l")]).max() <= 0.02
+    assert np.linalg.norm(foot[:, [0, 2]] - foot[0, [0, 2]], axis=1).max() <= 0.02
+    palm = p[8:12, sk.index("palm_l")]
+    assert np.abs(palm[:, 1] - sk.radius[sk.index("palm_l")]).max() <= 0.02
+    assert np.linalg.norm(palm[:, [0, 2]] - palm[0, [0, 2]], axis=1).max() <= 0.02
+    belly = Q.rotate(w[:, 0], np.array([0.0, 0.0, 1.0]))[:, 1]   # the hips' forward axis, up
+    assert belly[0] < -0.5 and belly[-1] > 0.5
+    assert p[:, sk.index("spine_1_base"), 1].max() < 0.75
+
+
 # ----------------------------------------------------------------------------- the machine
 @pytest.mark.parametrize("name", BRIDGES)
 def test_the_machine_routes_through_it(name, library):
@@ -157,9 +187,12 @@ SCORES = {
     "flare.to.footwork": "0:00 toprock\n0:02 flare x2\n0:06 footwork.sixstep\n",
     # (the swipe's own feet bake past 270 m/s^2 when it plays at rate 1.00: its 25 fps
     # clip resampled at 30 fps, whatever bridge follows, HD's note in tests/test_bridges_misc
-    # .py; asked at 0:09.5 the swipes play at the rate scores/swipe.txt's do, 0.98)
+    # .py; the next requests are timed so the swipes play a little slower, as
+    # scores/swipe.txt's do at 0.98)
     "swipe.to.footwork": ("0:00 toprock\n0:03 windmill for 2s\n0:05.5 swipe x2\n"
                           "0:09.5 footwork.sixstep\n"),
+    "footwork.to.swipe": ("0:00 toprock\n0:02 footwork.sixstep x2\n0:06 swipe x2\n"
+                          "0:10.2 footwork.sixstep\n"),
 }
 
 
