@@ -18,7 +18,9 @@ written started it, when its route alone makes it later), or not at all, is not 
 counts lateness from the score's time (``Req.asked``); on the beat, up to a beat of it is
 no lateness (``Req.slack``).
 After a one-shot (which cannot wait) a move begins where the one-shot ends, whatever
-frame the search gives it: its rate is then fitted again from where it began.
+frame the search gives it: its rate is then fitted again from where it began. So a move
+with no accents is moved too (at its own speed): where it begins decides where the next
+lands.
 
 While an on-beat loop plays, a departure's retime goes into its tail only
 (sequencer.fsm.step), so the accents before it stay where the fit put them.
@@ -202,15 +204,16 @@ def sync_to_beats(score, library, reqs, run, plan: Plan) -> Plan:
         for pos in order:
             req = reqs[pos]
             target = library.resolve_name(req.move)
-            if req.index not in on or not table.get(target) or unsynced[pos].start_frame is None:
-                continue
+            if req.index not in on or unsynced[pos].start_frame is None:
+                continue                 # (one without accents still moves: what follows it
+                #                          lands where it ends, after a one-shot)
             lo, hi = _window(graph, grid, target, unsynced[pos], plan.fps)
             refitted: set[int] = set()
             for frame in range(lo, hi + 1):
                 fit_at = frame
                 while fit_at is not None:
                     speed = _speed_for(graph, grid, plan, req, originals[req.index], target,
-                                       table[target], fit_at)
+                                       table.get(target, ()), fit_at)
                     trial = list(reqs)
                     trial[pos] = replace(req, frame=frame,
                                          speed=req.speed if speed is None else speed)
