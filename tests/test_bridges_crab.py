@@ -1,6 +1,6 @@
 """Issue 21 (routes of about 2 s at most) and issue 15 (the lint bar), helper HB's bridges
 between the flare, the swipe and the hub: flare.to.footwork (18 frames: out of the flare's
-right side the legs come down over the supporting hand into the six-step) and
+right side the legs come down over the supporting hand into the six-step),
 swipe.to.footwork (18 frames: from the crab the swipe lands in, the body pushes up onto
 the feet, low, turns on the right foot and drops onto the hands) and footwork.to.swipe
 (20 frames: the right leg kicks through, the hips turn over belly up and the body sits back
