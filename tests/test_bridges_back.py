@@ -1,7 +1,8 @@
 """Issue 21 (routes of about 2 s at most) and issue 15 (the lint bar), helper HC's bridges
 between the back moves and the hub: backspin.to.footwork (20 frames: a back shoulder roll
-out of the spin onto the hands) and footwork.to.backspin (20 frames: a dive over the
-hands into a shoulder roll onto the back). Each is in the library within its length,
+out of the spin onto the hands), footwork.to.backspin (20 frames: a dive over the hands
+into a shoulder roll onto the back) and footwork.to.kipup (20 frames: up into a squat, a
+sit-back and a roll onto the shoulders, the kip-up's start). Each is in the library within its length,
 rebuilt from its key file it is the committed clip, it lints clean (check 11 included),
 the machine routes through it, and a small score through it bakes with no speed,
 acceleration or skating warning."""
@@ -21,8 +22,9 @@ from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path
 BRIDGES = {
     "backspin.to.footwork": ("backspin", "footwork.sixstep", 20),
     "footwork.to.backspin": ("footwork.sixstep", "backspin", 20),
+    "footwork.to.kipup": ("footwork.sixstep", "kipup", 20),
 }
-ENDS = ("backspin", "footwork.sixstep")
+ENDS = ("backspin", "footwork.sixstep", "kipup")
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +54,7 @@ def test_they_leave_and_enter_the_six_step_on_its_cycle(library):
     """The six-step is left at and entered on its frame 0, so its right-foot accents
     (10, 28, 46: assets/accents.toml) keep their place in the cycle."""
     assert _bridge(library, "footwork.to.backspin").exit_frames == (0,)
+    assert _bridge(library, "footwork.to.kipup").exit_frames == (0,)
     assert _bridge(library, "backspin.to.footwork").entry_frame == 0
 
 
@@ -114,6 +117,20 @@ def test_into_the_backspin_it_dives_over_the_hands_into_a_shoulder_roll(sk):
     assert knees[-1] > hips[-1] + 0.15
 
 
+def test_into_the_kip_up_it_squats_sits_back_and_rolls_onto_the_shoulders(sk):
+    """What the sheet shows, measured: up from the crouch onto both feet in a squat (f8:
+    the head well above the hips, the feet on the floor), down onto the seat (f12: the
+    hips' surface on the floor), and rolled back onto the shoulders with the feet up over
+    the body (the last frame: the head below the hips, the feet above both)."""
+    j = _track(sk, "footwork.to.kipup")
+    hips, head = j("spine_1_base")[:, 1], j("head")[:, 1]
+    assert head[8] > hips[8] + 0.5
+    assert j("foot_l")[8, 1] <= 0.05 and j("foot_r")[8, 1] <= 0.12
+    assert hips[12] <= sk.radius[sk.index("spine_1_base")] + 0.03
+    feet = np.minimum(j("foot_l")[:, 1], j("foot_r")[:, 1])
+    assert head[-1] < hips[-1] and feet[-1] > hips[-1] + 0.3 and feet[-1] > head[-1] + 0.3
+
+
 # ----------------------------------------------------------------------------- the machine
 @pytest.mark.parametrize("name", BRIDGES)
 def test_the_machine_routes_through_it(name, library):
@@ -128,6 +145,7 @@ def test_the_machine_routes_through_it(name, library):
 SCORES = {
     "backspin.to.footwork": "0:00 toprock\n0:02 footwork.sixstep\n0:04 backspin for 2s\n0:07 footwork.sixstep\n",
     "footwork.to.backspin": "0:00 toprock\n0:02 footwork.sixstep\n0:04 backspin for 2s\n0:07 footwork.sixstep\n",
+    "footwork.to.kipup": "0:00 toprock\n0:02 footwork.sixstep\n0:04 kipup\n0:06 toprock\n",
 }
 
 
