@@ -98,9 +98,11 @@ def test_the_shortcuts_are_taken(library):
     assert route_after_leaving(graph, "headspin.tick", "toprock").after_frames / 30 <= 1.7
 
 
-@pytest.mark.xfail(strict=True, reason="issue 21 not done: the built-in graph still has routes "
-                   "over 2 s (suicide / headspin.drill / 1990 to the far side of the graph); "
-                   "see docs/fsm.md 'Route length'")
 def test_no_route_between_two_moves_takes_much_over_two_seconds(library):
+    """Issue 21's bound over all 506 ordered pairs of requestable moves. Today's worst is
+    62 frames (2.07 s: four pairs from the stand-up or kip-up through toprock and the
+    six-step into the 1990 or the drill); the bridges that brought it down from 2.87 s are
+    the hub's ways in and out of the headspin, flare, swipe, backspin, kip-up, suicide and
+    1990 (docs/fsm.md, 'Route length')."""
     r = longest_route(Graph(library))
     assert r.after_frames / 30 <= ROUTE_LIMIT_S + ROUTE_TOLERANCE_S, r.via
