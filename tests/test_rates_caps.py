@@ -207,3 +207,18 @@ def test_scores_at_the_highest_speeds_and_at_skill_2_bake_within_real_breaking(t
     text = (FAST.format(w=lib.states["windmill"].speed_max, b=lib.states["backspin"].speed_max)
             if text == "fast" else SKILLED)
     assert bake_warnings(tmp_path, text) == []
+
+
+def test_sequence_moves_shows_the_rate_limits(tmp_path):
+    from rich.console import Console
+
+    from sequencer.cli.moves import library_tables
+    lib = two_states(tmp_path, ab_extra="rate_limit = 1.1")
+    console = Console(width=400, record=True)
+    for table in library_tables(lib):
+        console.print(table)
+    text = console.export_text()
+    assert "rate limit" in text and "1.5 (=max)" in text           # a's default: speed_max
+    assert "1.1" in text and "1.2 (ends)" in text                  # a->b declared, b->a default
+    (rule,) = [line for line in text.splitlines() if "rate limits" in line]
+    assert "physical" in rule and "0/2 states" in rule and "1/2 bridges" in rule

@@ -199,6 +199,7 @@ def sync_to_beats(score, library, reqs, run, plan: Plan) -> Plan:
         return _score(measure_accents(p, library, rs, on, table, grid)[0]), p
 
     best_key, plan = scored(reqs)
+    best_key = best_key or (-math.inf,)      # (the plan as written is always within bounds)
     for _ in range(SWEEPS):
         improved = False
         for pos in order:
