@@ -212,6 +212,9 @@ def load(path: str | os.PathLike, sr: int = DEFAULT_SR, *,
     return audio
 
 
+OGG_BLOCK_FRAMES = 1 << 15   # frames per write to the Vorbis encoder (see write_audio)
+
+
 def write_audio(path: str | os.PathLike, samples: np.ndarray, sr: int,
                 subtype: str | None = None) -> Path:
     """Write mono or (n, channels) samples as WAV, FLAC or OGG Vorbis (by suffix), atomically.
@@ -236,8 +239,13 @@ def write_audio(path: str | os.PathLike, samples: np.ndarray, sr: int,
     os.close(fd)
     try:
         if fmt == "OGG":
-            sf.write(tmp, x, int(sr), format=fmt, subtype=subtype or "VORBIS",
-                     compression_level=0.6)
+            # in blocks: libsndfile's Vorbis encoder crashes the process (SIGSEGV) when
+            # handed a long track in one write (a 118 s mono track at 22.05 kHz did)
+            with sf.SoundFile(tmp, "w", int(sr), 1 if x.ndim == 1 else x.shape[1],
+                              format=fmt, subtype=subtype or "VORBIS",
+                              compression_level=0.6) as out:
+                for start in range(0, len(x), OGG_BLOCK_FRAMES):
+                    out.write(x[start:start + OGG_BLOCK_FRAMES])
         else:
             sf.write(tmp, x, int(sr), format=fmt, subtype=subtype or "PCM_16")
         os.chmod(tmp, 0o644)

@@ -28,7 +28,7 @@ __all__ = ["SynthTrack", "beat_times", "click_track", "drum_track", "showreel_tr
            "write_track", "SHOWREEL_BPM", "SHOWREEL_BARS", "SHOWREEL_FIRST_BEAT"]
 
 SHOWREEL_BPM = 95.0
-SHOWREEL_BARS = 28
+SHOWREEL_BARS = 46
 SHOWREEL_FIRST_BEAT = 0.5
 SHOWREEL_SR = 22050
 
@@ -190,7 +190,7 @@ def drum_track(bpm: float, duration: float, sr: int = 22050, first_beat: float =
 
 
 def showreel_track(sr: int = SHOWREEL_SR) -> SynthTrack:
-    """The showreel's breakbeat: 95 bpm, 28 bars (about 71 s), slight swing, a bass line,
+    """The showreel's breakbeat: 95 bpm, 46 bars (about 118 s: the showreel is about 1:50), slight swing, a bass line,
     bar 1 beat 1 at 0.5 s."""
     dur = SHOWREEL_FIRST_BEAT + SHOWREEL_BARS * 4 * 60.0 / SHOWREEL_BPM + 1.0
     return drum_track(SHOWREEL_BPM, dur, sr, SHOWREEL_FIRST_BEAT, swing=0.08, seed=95,
