@@ -8,15 +8,10 @@ the machine routes through it, and a small score through it bakes with no speed,
 acceleration or skating warning."""
 from __future__ import annotations
 
+import bridge_checks as bc  # (tests/ is on the path)
+from bridge_checks import report  # noqa: F401  (the lint report fixture)
 import numpy as np
 import pytest
-from clip_lint import lint_clips
-
-from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all
-from sequencer.core.clip import load_clip
-from sequencer.core.kinematics import forward_kinematics
-
-from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
 
 # clip -> (from state, to state, the most frames it may have: issue 21's route table)
 BRIDGES = {
@@ -27,43 +22,24 @@ BRIDGES = {
 ENDS = ("backspin", "footwork.sixstep", "kipup")
 
 
-@pytest.fixture(scope="module")
-def report(sk, library):
-    return lint_clips(library, sk, tuple(BRIDGES) + ENDS)
-
-
-def _bridge(library, name):
-    found = [b for b in library.bridges if b.clip == name]
-    assert len(found) == 1, (name, found)
-    return found[0]
-
-
 # ----------------------------------------------------------------------------- the library
 @pytest.mark.parametrize("name", BRIDGES)
 def test_it_is_in_the_library_within_its_length(name, library):
-    src, dst, most = BRIDGES[name]
-    b = _bridge(library, name)
-    assert (b.src, b.dst) == (src, dst)
-    assert 0 < b.frames <= most, (name, b.frames)
-    assert (KEYS_DIR / f"{name}.toml").is_file() and (BUILT_DIR / f"{name}.npz").is_file()
-    clip = load_clip(BUILT_DIR / f"{name}.npz")
-    assert clip.num_frames == b.frames + 1          # both ends' poses included
+    bc.assert_in_library(library, name, *BRIDGES[name])
 
 
 def test_they_leave_and_enter_the_six_step_on_its_cycle(library):
     """The six-step is left at and entered on its frame 0, so its right-foot accents
     (10, 28, 46: assets/accents.toml) keep their place in the cycle."""
-    assert _bridge(library, "footwork.to.backspin").exit_frames == (0,)
-    assert _bridge(library, "footwork.to.kipup").exit_frames == (0,)
-    assert _bridge(library, "backspin.to.footwork").entry_frame == 0
+    assert bc.bridge(library, "footwork.to.backspin").exit_frames == (0,)
+    assert bc.bridge(library, "footwork.to.kipup").exit_frames == (0,)
+    assert bc.bridge(library, "backspin.to.footwork").entry_frame == 0
 
 
 def test_the_committed_clips_are_what_their_key_files_build(sk, library):
     """Rebuilt from their key files (at the manifest's lengths) they match the committed
     clips, within build_compare's tolerance (builds differ in the last bit across CPUs)."""
-    built = build_all(library, sk, only=set(BRIDGES))
-    for name in BRIDGES:
-        assert_same_clip(built[name], load_clip(BUILT_DIR / f"{name}.npz"), name)
+    bc.assert_rebuilds(library, sk, BRIDGES)
 
 
 # ----------------------------------------------------------------------------- the linter
@@ -71,20 +47,11 @@ def test_they_lint_clean(report):
     """Bridge ends (2 cm) and the step across each cut, floor, joints, speed (12 m/s),
     acceleration (270 m/s^2), skating (5 %), and check 11 on their edges (the rate a
     bridge plays at times its fastest joint): no violation names them or their edges."""
-    labels = set(BRIDGES) | {f"{s}->{d}" for s, d, _ in BRIDGES.values()}
-    bad = [v.format() for v in report.violations if v.check != "graph" and v.clip in labels]
-    assert bad == []
-    rows = {r.clip: r for r in report.rows}
-    for name in BRIDGES:
-        r = rows[name]
-        assert r.speed_m_s <= 12.0 and r.accel_m_s2 <= 270.0 and r.skate_pct <= 5.0, name
-        assert r.bridge_cm is not None and r.bridge_cm <= 2.0, name
-        assert r.velocity_cm is not None and r.velocity_cm <= 2.0, name
+    bc.assert_lint_clean(report, BRIDGES)
 
 
 def _track(sk, name):
-    c = load_clip(BUILT_DIR / f"{name}.npz")
-    p = forward_kinematics(sk, c.rotations, c.root_translation)[0]
+    p = bc.track(sk, name)[1]
     return lambda joint: p[:, sk.index(joint)]
 
 
@@ -134,12 +101,7 @@ def test_into_the_kip_up_it_squats_sits_back_and_rolls_onto_the_shoulders(sk):
 # ----------------------------------------------------------------------------- the machine
 @pytest.mark.parametrize("name", BRIDGES)
 def test_the_machine_routes_through_it(name, library):
-    from sequencer.fsm.graph import Graph
-    from sequencer.fsm.route import route_after_leaving
-    src, dst, most = BRIDGES[name]
-    route = route_after_leaving(Graph(library), src, dst)
-    assert [e.bridge.clip for e in route.edges] == [name]
-    assert route.after_frames <= most
+    bc.assert_routes_through(library, name, *BRIDGES[name])
 
 
 SCORES = {
@@ -151,20 +113,5 @@ SCORES = {
 
 @pytest.mark.parametrize("name", BRIDGES)
 def test_a_score_through_it_bakes_clean(name, library):
-    """Measured on the baked timeline as tests/test_scores_quality.py does: no bake-check
-    warning about speed, acceleration or skating, skate <= 5 %; baked twice, the same."""
-    from sequencer.api import bake, parse_score, resolve
-    from sequencer.checks.thresholds import THRESHOLDS
-    from sequencer.pipeline import with_bake_checks
-    plan = resolve(parse_score(SCORES[name], library=library), library)
-    clips = [s.clip for s in plan.segments]
-    assert name in clips, (name, clips)
-    figures: dict = {}
-    checked = with_bake_checks(plan, library, figures)
-    motion = [w.message for w in checked.warnings if w.message.startswith("bake check")
-              and ("m/s" in w.message or "skating" in w.message)]
-    assert motion == []
-    assert figures["speed_m_s"] <= 12.0
-    assert figures["skate_ratio"] <= THRESHOLDS["skate_ratio_max"]
-    a, b = bake(plan, library), bake(plan, library)
-    assert np.array_equal(a.rotations, b.rotations)
+    plan, _ = bc.resolve_through(library, SCORES[name], [name])
+    bc.assert_bakes_clean(plan, library)

@@ -10,15 +10,14 @@ the machine routes through it, what its sheet shows is measured, and a small sco
 through it bakes with no speed, acceleration or skating warning."""
 from __future__ import annotations
 
+import bridge_checks as bc  # (tests/ is on the path)
+from bridge_checks import report  # noqa: F401  (the lint report fixture)
 import numpy as np
 import pytest
-from clip_lint import lint_clips
 
-from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all
+from sequencer.authoring.build import BUILT_DIR
 from sequencer.core.clip import load_clip
 from sequencer.core.kinematics import forward_kinematics
-
-from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
 
 # clip -> (from state, to state, the most frames it may have: issue 21's route table)
 BRIDGES = {
@@ -29,39 +28,17 @@ BRIDGES = {
 ENDS = ("flare", "swipe", "footwork.sixstep")
 
 
-@pytest.fixture(scope="module")
-def report(sk, library):
-    return lint_clips(library, sk, tuple(BRIDGES) + ENDS)
-
-
-def _bridge(library, name):
-    found = [b for b in library.bridges if b.clip == name]
-    assert len(found) == 1, (name, found)
-    return found[0]
-
-
-def _positions(sk, name):
-    c = load_clip(BUILT_DIR / f"{name}.npz")
-    return forward_kinematics(sk, c.rotations, c.root_translation)[0]
-
-
 # ----------------------------------------------------------------------------- the library
 @pytest.mark.parametrize("name", BRIDGES)
 def test_it_is_in_the_library_within_its_length(name, library):
-    src, dst, most = BRIDGES[name]
-    b = _bridge(library, name)
-    assert (b.src, b.dst) == (src, dst)
-    assert 0 < b.frames <= most, (name, b.frames)
-    assert (KEYS_DIR / f"{name}.toml").is_file() and (BUILT_DIR / f"{name}.npz").is_file()
-    clip = load_clip(BUILT_DIR / f"{name}.npz")
-    assert clip.num_frames == b.frames + 1          # both ends' poses included
+    bc.assert_in_library(library, name, *BRIDGES[name])
 
 
 def test_the_flare_is_left_on_its_side_and_the_six_step_entered_before_its_exit(library):
     """flare.to.footwork leaves the flare at its right side (f24, the legs coming down
     over the right hand) and enters the six-step at f50, so it waits 4 frames for the
     six-step's exit 0 and keeps the six-step's accents (10, 28, 46) in their place."""
-    b = _bridge(library, "flare.to.footwork")
+    b = bc.bridge(library, "flare.to.footwork")
     assert b.exit_frames == (24,) and b.entry_frame == 50
     assert library.states["footwork.sixstep"].frames - b.entry_frame <= 4
 
@@ -69,23 +46,21 @@ def test_the_flare_is_left_on_its_side_and_the_six_step_entered_before_its_exit(
 def test_the_swipe_is_left_in_its_crab_and_the_six_step_entered_on_its_exit(library):
     """swipe.to.footwork leaves the swipe in the crab it lands in (f18: the feet down
     since f16, the swipe's accent) and enters the six-step at its frame 0."""
-    b = _bridge(library, "swipe.to.footwork")
+    b = bc.bridge(library, "swipe.to.footwork")
     assert b.exit_frames == (18,) and b.entry_frame == 0
 
 
 def test_the_six_step_is_left_at_its_home_into_the_swipes_crab(library):
     """footwork.to.swipe leaves the six-step at its frame 0 (its accents keep their place)
     and enters the swipe at its f0, in the crab before its right hand plants (f5)."""
-    b = _bridge(library, "footwork.to.swipe")
+    b = bc.bridge(library, "footwork.to.swipe")
     assert b.exit_frames == (0,) and b.entry_frame == 0
 
 
 def test_the_committed_clips_are_what_their_key_files_build(sk, library):
     """Rebuilt from their key files (at the manifest's lengths) they match the committed
     clips, within build_compare's tolerance (builds differ in the last bit across CPUs)."""
-    built = build_all(library, sk, only=set(BRIDGES))
-    for name in BRIDGES:
-        assert_same_clip(built[name], load_clip(BUILT_DIR / f"{name}.npz"), name)
+    bc.assert_rebuilds(library, sk, BRIDGES)
 
 
 # ----------------------------------------------------------------------------- the linter
@@ -93,15 +68,7 @@ def test_they_lint_clean(report, library):
     """Bridge ends (2 cm) and the step across each cut, floor, joints, speed (12 m/s),
     acceleration (270 m/s^2), skating (5 %), and check 11 on their edges (the rate a
     bridge may play at times its fastest joint): no violation names them or their edges."""
-    labels = set(BRIDGES) | {f"{s}->{d}" for s, d, _ in BRIDGES.values()}
-    bad = [v.format() for v in report.violations if v.check != "graph" and v.clip in labels]
-    assert bad == []
-    rows = {r.clip: r for r in report.rows}
-    for name in BRIDGES:
-        r = rows[name]
-        assert r.speed_m_s <= 12.0 and r.accel_m_s2 <= 270.0 and r.skate_pct <= 5.0, name
-        assert r.bridge_cm is not None and r.bridge_cm <= 2.0, name
-        assert r.velocity_cm is not None and r.velocity_cm <= 2.0, name
+    bc.assert_lint_clean(report, BRIDGES)
 
 
 def test_nothing_is_dragged_over_the_floor(sk):
@@ -109,7 +76,7 @@ def test_nothing_is_dragged_over_the_floor(sk):
     ankles, wrists, the head) lies on the floor while sliding faster than 2.5 m/s across
     it (the legs coming down are not swept along the floor)."""
     for name in BRIDGES:
-        p = _positions(sk, name)
+        p = bc.track(sk, name)[1]
         low = p[:, :, 1] - sk.radius[None]
         slide = np.linalg.norm(np.diff(p[:, :, [0, 2]], axis=0), axis=-1) * 30.0
         dragged = (low[1:] < 0.02) & (slide > 2.5)
@@ -124,7 +91,7 @@ def test_the_flare_comes_down_over_its_supporting_hand(sk):
     hand's spot is that one); the legs start high (the feet over 1.1 m) and come down, the
     right foot landing on the floor by f15 and holding its spot to the end (the six-step's
     f46 step); the hips end low in the crouch (under 0.35 m)."""
-    p = _positions(sk, "flare.to.footwork")
+    p = bc.track(sk, "flare.to.footwork")[1]
     palm = p[:, sk.index("palm_r")]
     assert np.abs(palm[:, 1] - sk.radius[sk.index("palm_r")]).max() <= 0.035
     assert np.linalg.norm(palm[:, [0, 2]] - palm[0, [0, 2]], axis=1).max() <= 0.02
@@ -143,7 +110,7 @@ def test_the_swipe_turns_down_on_its_right_foot_low(sk):
     the right hand comes down (within 3 cm of the floor from f16; the left is in the air
     as the six-step has it at its f0) and the bridge ends in the six-step's crouch (the
     hips under 0.35 m)."""
-    p = _positions(sk, "swipe.to.footwork")
+    p = bc.track(sk, "swipe.to.footwork")[1]
     foot = p[:, sk.index("foot_r")]
     assert np.abs(foot[:, 1] - sk.radius[sk.index("foot_r")]).max() <= 0.02
     assert np.linalg.norm(foot[:, [0, 2]] - foot[0, [0, 2]], axis=1).max() <= 0.02
@@ -175,12 +142,7 @@ def test_the_six_step_sits_back_into_the_crab_on_its_left_foot(sk):
 # ----------------------------------------------------------------------------- the machine
 @pytest.mark.parametrize("name", BRIDGES)
 def test_the_machine_routes_through_it(name, library):
-    from sequencer.fsm.graph import Graph
-    from sequencer.fsm.route import route_after_leaving
-    src, dst, most = BRIDGES[name]
-    route = route_after_leaving(Graph(library), src, dst)
-    assert [e.bridge.clip for e in route.edges] == [name]
-    assert route.after_frames <= most
+    bc.assert_routes_through(library, name, *BRIDGES[name])
 
 
 SCORES = {
@@ -198,20 +160,5 @@ SCORES = {
 
 @pytest.mark.parametrize("name", BRIDGES)
 def test_a_score_through_it_bakes_clean(name, library):
-    """Measured on the baked timeline as tests/test_scores_quality.py does: no bake-check
-    warning about speed, acceleration or skating, skate <= 5 %; baked twice, the same."""
-    from sequencer.api import bake, parse_score, resolve
-    from sequencer.checks.thresholds import THRESHOLDS
-    from sequencer.pipeline import with_bake_checks
-    plan = resolve(parse_score(SCORES[name], library=library), library)
-    clips = [s.clip for s in plan.segments]
-    assert name in clips, (name, clips)
-    figures: dict = {}
-    checked = with_bake_checks(plan, library, figures)
-    motion = [w.message for w in checked.warnings if w.message.startswith("bake check")
-              and ("m/s" in w.message or "skating" in w.message)]
-    assert motion == []
-    assert figures["speed_m_s"] <= 12.0
-    assert figures["skate_ratio"] <= THRESHOLDS["skate_ratio_max"]
-    a, b = bake(plan, library), bake(plan, library)
-    assert np.array_equal(a.rotations, b.rotations)
+    plan, _ = bc.resolve_through(library, SCORES[name], [name])
+    bc.assert_bakes_clean(plan, library)

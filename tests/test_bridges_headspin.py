@@ -8,19 +8,12 @@ here), used by the machine's quickest routes, and a score through all three bake
 real breaking's limits."""
 from __future__ import annotations
 
-import tomllib
-from pathlib import Path
-
+import bridge_checks as bc  # (tests/ is on the path)
+from bridge_checks import report  # noqa: F401  (the lint report fixture)
 import numpy as np
 import pytest
-from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
-from clip_lint import lint_clips
 
-from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
-from sequencer.checks.thresholds import THRESHOLDS
 from sequencer.core import quat as Q
-from sequencer.core.clip import load_clip
-from sequencer.core.kinematics import forward_kinematics
 
 # clip -> (from, to, most frames the route table allows: /work/notes/phase.md, issue 21)
 BRIDGES = {
@@ -29,41 +22,20 @@ BRIDGES = {
     "footwork.to.glide": ("footwork.sixstep", "headspin.glide", 20),
 }
 ENDS = ("headspin.drill", "headspin.glide", "footwork.sixstep")
-KNOWN = Path(__file__).resolve().parent / "data" / "lint_known.toml"
-
-
-@pytest.fixture(scope="module")
-def report(sk, library):
-    return lint_clips(library, sk, tuple(BRIDGES) + ENDS)
-
-
-def _track(sk, name):
-    c = load_clip(BUILT_DIR / f"{name}.npz")
-    p = forward_kinematics(sk, c.rotations, c.root_translation)[0]
-    return c, p
 
 
 # ----------------------------------------------------------------------------- the library
 def test_they_are_bridges_of_the_library_within_the_route_table(library):
-    edges = {b.clip: b for b in library.bridges if b.clip}
     for clip, (src, dst, most) in BRIDGES.items():
-        b = edges[clip]
-        assert (b.src, b.dst) == (src, dst), clip
-        assert 0 < b.frames <= most, (clip, b.frames)
+        b = bc.assert_in_library(library, clip, src, dst, most)
         assert b.entry_frame == 0, clip        # footwork's accents (10/28/46) stay where they are
-        assert (KEYS_DIR / f"{clip}.toml").is_file() and (BUILT_DIR / f"{clip}.npz").is_file()
-        assert load_clip(BUILT_DIR / f"{clip}.npz").num_frames == b.frames + 1, clip
 
 
 @pytest.mark.parametrize("name", sorted(BRIDGES))
 def test_the_committed_clip_is_what_its_key_file_builds(name, sk, library, tmp_path):
     """Rebuilt from its key file it matches the committed clip (within build_compare's
     tolerance: builds differ in the last bit across CPUs), and two builds are the same bytes."""
-    clip = build_all(library, sk, only={name})[name]
-    assert_same_clip(clip, load_clip(BUILT_DIR / f"{name}.npz"), name)
-    write_clip(clip, tmp_path / "a.npz")
-    write_clip(build_all(library, sk, only={name})[name], tmp_path / "b.npz")
-    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    bc.assert_rebuilds(library, sk, [name], tmp_path)
 
 
 # ----------------------------------------------------------------------------- the linter
@@ -72,20 +44,9 @@ def test_they_lint_clean(report, library):
     (12 m/s), acceleration (270 m/s^2), skating (5 %), and check 11: the rate the machine
     may play each at (its rate_limit, else the lower of its ends' speed_max) times its
     fastest joint stays within 12 m/s and 270 m/s^2. None has a known-violation row."""
-    names = {f"{s}->{d}" for s, d, _ in BRIDGES.values()}
-    bad = [v.format() for v in report.violations
-           if v.check != "graph" and (v.clip in BRIDGES or v.clip in names)]
-    assert bad == []
-    rows = {r.clip: r for r in report.rows}
-    edges = {b.clip: b for b in library.bridges if b.clip}
-    for n in BRIDGES:
-        r = rows[n]
-        assert r.speed_m_s <= 12.0 and r.accel_m_s2 <= 270.0 and r.skate_pct <= 5.0, n
-        assert r.bridge_cm is not None and r.bridge_cm <= 2.0, n
-        rate = library.bridge_cap(edges[n])
-        assert rate * r.speed_m_s <= 12.0 and rate ** 2 * r.accel_m_s2 <= 270.0, (n, rate)
-    known = {k["clip"] for k in tomllib.loads(KNOWN.read_text()).get("known", [])}
-    assert not known & set(BRIDGES)
+    bc.assert_lint_clean(report, BRIDGES, cuts=False)
+    bc.assert_within_check_11(report, library, BRIDGES)
+    bc.assert_no_known_row(BRIDGES)
 
 
 # ----------------------------------------------------------------------------- the shapes
@@ -95,7 +56,7 @@ def test_a_drop_out_stops_the_spin_on_the_hands_and_lands_in_the_crouch(name, sp
     2 cm), the spin (36 / 18 degrees a frame) slows to a stop by frame 10 while both hands
     come down and hold the floor; the legs come down from overhead (feet over 1.3 m) to the
     floor; the crown lifts off and the hands take the weight (the crouch's head 0.5 m up)."""
-    c, p = _track(sk, name)
+    c, p = bc.track(sk, name)
     J = sk.index
     crown = p[:, J("crown")]
     yaw = np.degrees(np.unwrap(Q.yaw_angle(c.rotations[:, 0].astype(np.float64))))
@@ -121,7 +82,7 @@ def test_the_way_in_puts_the_head_down_by_the_hands_and_kicks_up(sk):
     under 1.5 cm a frame, slower than a skate's 0.45 m/s), the hands hold the floor while it lands (a palm down on
     frames 0-9, both on 6-9), the feet rise over 1.5 m into the V, and the spin builds to the
     glide's 18 degrees a frame."""
-    c, p = _track(sk, "footwork.to.glide")
+    c, p = bc.track(sk, "footwork.to.glide")
     J = sk.index
     crown = p[:, J("crown")]
     assert crown[0, 1] >= 0.55 and p[0, [J("foot_l"), J("foot_r")], 1].max() <= 0.04
@@ -138,13 +99,8 @@ def test_the_way_in_puts_the_head_down_by_the_hands_and_kicks_up(sk):
 
 # ----------------------------------------------------------------------------- the machine
 def test_the_quickest_routes_go_through_them(library):
-    from sequencer.fsm.graph import Graph
-    from sequencer.fsm.route import route_after_leaving
-    graph = Graph(library)
     for clip, (src, dst, _) in BRIDGES.items():
-        route = route_after_leaving(graph, src, dst)
-        assert route is not None, clip
-        assert [e.bridge.clip for e in route.edges] == [clip], (clip, route.states)
+        bc.assert_routes_through(library, clip, src, dst)
 
 
 SCORE = ("0:00 toprock\n0:04 headspin.drill\n0:06 footwork.sixstep\n0:09 headspin.glide\n"
@@ -156,19 +112,8 @@ def test_a_score_through_them_bakes_within_the_limits(library):
     to footwork (drill.to.footwork), goes back in (footwork.to.glide) and drops out of the
     glide (glide.to.footwork); baked with the bake checks `sequence check` runs: no joint
     over 12 m/s or 270 m/s^2, skating on at most 5 % of contact frames; deterministic."""
-    from sequencer.api import bake, parse_score, resolve
-    from sequencer.pipeline import with_bake_checks
-    plan = resolve(parse_score(SCORE, library=library), library)
-    clips = [s.clip for s in plan.segments]
-    for name in BRIDGES:
-        assert name in clips, (name, clips)
+    plan, clips = bc.resolve_through(library, SCORE, BRIDGES)
     assert clips.index("drill.to.footwork") < clips.index("glide.to.footwork")
-    figures: dict = {}
-    checked = with_bake_checks(plan, library, figures)
-    motion = [w.message for w in checked.warnings if w.message.startswith("bake check")]
-    assert motion == []
-    assert not [w.message for w in checked.warnings if "late" in w.message]
-    assert figures["speed_m_s"] <= 12.0 and figures["accel_m_s2"] <= 270.0
-    assert figures["skate_ratio"] <= THRESHOLDS["skate_ratio_max"]
-    a, b = bake(plan, library), bake(plan, library)
-    assert np.array_equal(a.rotations, b.rotations)
+    warnings, figures = bc.assert_bakes_clean(plan, library, every_bake_check=True)
+    assert not [w.message for w in warnings if "late" in w.message]
+    assert figures["accel_m_s2"] <= 270.0

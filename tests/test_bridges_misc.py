@@ -7,15 +7,10 @@ it lints clean (check 11 included), the machine routes through it, and a small s
 through it bakes with no speed, acceleration or skating warning."""
 from __future__ import annotations
 
+import bridge_checks as bc  # (tests/ is on the path)
+from bridge_checks import report  # noqa: F401  (the lint report fixture)
 import numpy as np
 import pytest
-from clip_lint import lint_clips
-
-from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all
-from sequencer.core.clip import load_clip
-from sequencer.core.kinematics import forward_kinematics
-
-from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
 
 # clip -> (from state, to state, the most frames it may have: issue 21's route table)
 BRIDGES = {
@@ -26,36 +21,17 @@ BRIDGES = {
 ENDS = ("handspin.1990", "footwork.sixstep", "suicide", "windmill", "swipe")
 
 
-@pytest.fixture(scope="module")
-def report(sk, library):
-    return lint_clips(library, sk, tuple(BRIDGES) + ENDS)
-
-
-def _bridge(library, name):
-    found = [b for b in library.bridges if b.clip == name]
-    assert len(found) == 1, (name, found)
-    return found[0]
-
-
 # ----------------------------------------------------------------------------- the library
 @pytest.mark.parametrize("name", BRIDGES)
 def test_it_is_in_the_library_within_its_length(name, library):
-    src, dst, most = BRIDGES[name]
-    b = _bridge(library, name)
-    assert (b.src, b.dst) == (src, dst)
-    assert 0 < b.frames <= most, (name, b.frames)
-    assert (KEYS_DIR / f"{name}.toml").is_file() and (BUILT_DIR / f"{name}.npz").is_file()
-    clip = load_clip(BUILT_DIR / f"{name}.npz")
-    assert clip.num_frames == b.frames + 1          # both ends' poses included
+    bc.assert_in_library(library, name, *BRIDGES[name])
 
 
 def test_the_committed_clips_are_what_their_key_files_build(sk, library):
     """Rebuilt from their key files (at the manifest's lengths) they match the committed
     clips, within build_compare's tolerance (builds differ in the last bit across CPUs;
     the build's own determinism is the builder's tests')."""
-    built = build_all(library, sk, only=set(BRIDGES))
-    for name in BRIDGES:
-        assert_same_clip(built[name], load_clip(BUILT_DIR / f"{name}.npz"), name)
+    bc.assert_rebuilds(library, sk, BRIDGES)
 
 
 # ----------------------------------------------------------------------------- the linter
@@ -63,21 +39,12 @@ def test_they_lint_clean(report, library):
     """Bridge ends (2 cm) and the step across each cut, floor, joints, speed (12 m/s),
     acceleration (270 m/s^2), skating (5 %), and check 11 on their edges (the rate a
     bridge plays at times its fastest joint): no violation names them or their edges."""
-    labels = set(BRIDGES) | {f"{s}->{d}" for s, d, _ in BRIDGES.values()}
-    bad = [v.format() for v in report.violations if v.check != "graph" and v.clip in labels]
-    assert bad == []
-    rows = {r.clip: r for r in report.rows}
-    for name in BRIDGES:
-        r = rows[name]
-        assert r.speed_m_s <= 12.0 and r.accel_m_s2 <= 270.0 and r.skate_pct <= 5.0, name
-        assert r.bridge_cm is not None and r.bridge_cm <= 2.0, name
-        assert r.velocity_cm is not None and r.velocity_cm <= 2.0, name
+    bc.assert_lint_clean(report, BRIDGES)
 
 
 def test_windmill_to_swipe_is_out_of_the_ratchet():
     """The lint ratchet's baseline no longer carries windmill.to.swipe (it skated 8.6 %)."""
-    from lint_ratchet import load_baseline
-    assert not [k for k in load_baseline() if k[0] == "windmill.to.swipe"]
+    bc.assert_no_known_row(["windmill.to.swipe"])
 
 
 def test_the_suicide_rolls_up_over_its_hips_into_the_crouch(sk):
@@ -86,8 +53,7 @@ def test_the_suicide_rolls_up_over_its_hips_into_the_crouch(sk):
     the head up), and ends crouched over the hands facing where the feet pointed (the
     head ahead of the hips, towards the suicide's feet), the right foot held still on the
     floor from f9."""
-    c = load_clip(BUILT_DIR / "suicide.to.footwork.npz")
-    p = forward_kinematics(sk, c.rotations, c.root_translation)[0]
+    p = bc.track(sk, "suicide.to.footwork")[1]
     hips, head = p[:, sk.index("spine_1_base")], p[:, sk.index("head")]
     knee_l, knee_r = p[:, sk.index("knee_l")], p[:, sk.index("knee_r")]
     feet = (p[0, sk.index("ankle_l")] + p[0, sk.index("ankle_r")]) / 2
@@ -105,12 +71,7 @@ def test_the_suicide_rolls_up_over_its_hips_into_the_crouch(sk):
 # ----------------------------------------------------------------------------- the machine
 @pytest.mark.parametrize("name", BRIDGES)
 def test_the_machine_routes_through_it(name, library):
-    from sequencer.fsm.graph import Graph
-    from sequencer.fsm.route import route_after_leaving
-    src, dst, most = BRIDGES[name]
-    route = route_after_leaving(Graph(library), src, dst)
-    assert [e.bridge.clip for e in route.edges] == [name]
-    assert route.after_frames <= most
+    bc.assert_routes_through(library, name, *BRIDGES[name])
 
 
 SCORES = {
@@ -125,20 +86,5 @@ SCORES = {
 
 @pytest.mark.parametrize("name", BRIDGES)
 def test_a_score_through_it_bakes_clean(name, library):
-    """Measured on the baked timeline as tests/test_scores_quality.py does: no bake-check
-    warning about speed, acceleration or skating, skate <= 5 %; baked twice, the same."""
-    from sequencer.api import bake, parse_score, resolve
-    from sequencer.checks.thresholds import THRESHOLDS
-    from sequencer.pipeline import with_bake_checks
-    plan = resolve(parse_score(SCORES[name], library=library), library)
-    clips = [s.clip for s in plan.segments]
-    assert name in clips, (name, clips)
-    figures: dict = {}
-    checked = with_bake_checks(plan, library, figures)
-    motion = [w.message for w in checked.warnings if w.message.startswith("bake check")
-              and ("m/s" in w.message or "skating" in w.message)]
-    assert motion == []
-    assert figures["speed_m_s"] <= 12.0
-    assert figures["skate_ratio"] <= THRESHOLDS["skate_ratio_max"]
-    a, b = bake(plan, library), bake(plan, library)
-    assert np.array_equal(a.rotations, b.rotations)
+    plan, _ = bc.resolve_through(library, SCORES[name], [name])
+    bc.assert_bakes_clean(plan, library)
