@@ -49,6 +49,16 @@ def library_tables(library) -> list:
                    cap)
     bt.caption = "rate limit: the physical limit of the ramp ((ends): the lower of its ends')"
 
+    yt = Table(title="layers")
+    for c in ("layer", "clip", "frames", "weights", "ease", "description"):
+        yt.add_column(c, justify="right" if c in ("frames", "ease") else "left")
+    for y in library.layers.values():
+        weights = ", ".join([f"{g} {w:g}" for g, w in y.weights.items()]
+                            + [f"{j} {w:g}" for j, w in y.joints.items()])
+        yt.add_row(y.name, y.clip, str(y.frames), weights, f"{y.ease_s:g} s", y.description)
+    yt.caption = ("`with LAYER \\[for D]` or `layer LAYER` in a score: the clip over the move, "
+                  "weighted per joint group (0: the move's own motion)")
+
     lt = Table(title="limits")
     for c in ("limit", "kind", "rule"):
         lt.add_column(c)
@@ -73,7 +83,7 @@ def library_tables(library) -> list:
     requestable = sum(1 for s in library.states.values() if s.requestable)
     rt.caption = (f"{len(library.states)} moves ({requestable} requestable); the time from leaving "
                   "one to arriving in another, as the machine routes it (skill 1, default speeds)")
-    return [st, gt, bt, lt, rt]
+    return [st, gt, bt, yt, lt, rt]
 
 
 def _rate_rule(library) -> str:
@@ -106,7 +116,7 @@ def library_json(library) -> dict:
     """The library as ``moves --json`` gives it."""
     return {"entry": library.entry, "fps": library.fps,
             "states": list(library.states.values()), "groups": list(library.groups.values()),
-            "bridges": list(library.bridges),
+            "bridges": list(library.bridges), "layers": list(library.layers.values()),
             "limits": {"fatigue": list(library.fatigue), "overspeed": library.overspeed,
                        "skill": library.skill},
             "longest_route": longest_route_json(library)}
@@ -118,9 +128,9 @@ def library_json(library) -> dict:
               default=None, help="write a contact sheet per clip (8 stills) into this folder")
 @click.option("--stick", is_flag=True, help="draw matplotlib stick figures instead of rendering")
 @json_option("Write the library as JSON to stdout: entry, fps, states, groups, bridges, "
-             "limits, longest_route (schema in sequencer/cli/jsonout.py); messages go to stderr.")
+             "layers, limits, longest_route (schema in sequencer/cli/jsonout.py); messages go to stderr.")
 def moves(library_dir: Path | None, sheet_dir: Path | None, stick: bool, as_json: bool = False) -> None:
-    """List the move library's states, groups, bridges and limits, and its longest route."""
+    """List the move library's states, groups, bridges, layers and limits, and its longest route."""
     from sequencer.cli.lint import open_library
 
     library, skeleton, _ = open_library(library_dir)
