@@ -106,3 +106,24 @@ def test_no_route_between_two_moves_takes_much_over_two_seconds(library):
     1990 (docs/fsm.md, 'Route length')."""
     r = longest_route(Graph(library))
     assert r.after_frames / 30 <= ROUTE_LIMIT_S + ROUTE_TOLERANCE_S, r.via
+
+
+def test_a_route_never_passes_through_a_move_the_dancers_skill_does_not_allow():
+    """A skill-gated state (min_skill, like the air chair) is a short cut from rock to frz
+    here; at skill 1 the machine cannot dance it, so the route goes the long way round; at
+    the state's skill it takes the short cut; asked for itself, the gated state is still a
+    target (the resolver swaps the request for its fallback before routing)."""
+    from dataclasses import replace as _replace
+    from tests.test_fsm import FPS, bridge, loop
+    gate = _replace(loop("gate", 10, (0,)), min_skill=1.5)
+    base = make_library(extra_states=(gate,))
+    extra = tuple(bridge(s, d, f, states=base.states) for s, d, f in
+                  [("rock", "gate", 1), ("gate", "frz", 1), ("gate", "rock", 1)])
+    library = make_library(extra_states=(gate,), extra_bridges=extra)
+    assert FPS == 10
+    low, high = Graph(library, skill=1.0), Graph(library, skill=1.5)
+    r_low = find_route(low, "rock", 0.0, "frz", 1.0, 1.0)
+    r_high = find_route(high, "rock", 0.0, "frz", 1.5, 1.5)
+    assert "gate" not in r_low.states and r_low.states == ("rock", "a", "frz")
+    assert r_high.states == ("rock", "gate", "frz")
+    assert find_route(low, "rock", 0.0, "gate", 1.0, 1.0).states == ("rock", "gate")

@@ -80,7 +80,8 @@ def find_route(graph: Graph, src: str, phase: float, dst: str, src_rate: float, 
     entered (the source: ``phase``) to the next exit point of the chosen bridge, at the
     state's rate (source: ``src_rate``; others: their default rate), plus each bridge's
     duration with its rate ramping from the source's to the target's (``dst_rate`` for the
-    last). from_any states (bail) are never used by a route. ``first_edge`` forces the
+    last). from_any states (bail) are never used by a route, nor a state whose
+    ``min_skill`` is above the graph's skill (unless it is ``dst`` itself). ``first_edge`` forces the
     first bridge. A route from a state to itself has at least one edge. Tie-breaks: see
     the module docstring. None when ``dst`` cannot be reached.
     """
@@ -120,6 +121,8 @@ def _dijkstra(graph: Graph, src: str, phase: float, dst: str, src_rate: float, d
                 continue
             if graph.states[edge.dst].from_any or not usable(edge):
                 continue
+            if edge.dst != dst and not _within_skill(graph, edge.dst):
+                continue    # never through a move the dancer's skill does not allow
             exit_frame = next_exit(state, edge.exit_frames, state_phase)
             if exit_frame is None:
                 continue
@@ -138,6 +141,12 @@ def _dijkstra(graph: Graph, src: str, phase: float, dst: str, src_rate: float, d
                                   names + (edge.dst,), next(tiebreak), edge.dst,
                                   float(edge.entry_frame), False, edges + (edge,), new_legs))
     return None
+
+
+def _within_skill(graph: Graph, name: str) -> bool:
+    """Whether the dancer (``graph.skill``) may dance state ``name`` (its ``min_skill``)."""
+    need = graph.states[name].min_skill
+    return need is None or graph.skill >= need - EPS
 
 
 def route_after_leaving(graph: Graph, src: str, dst: str) -> Route | None:
