@@ -199,3 +199,35 @@ def test_swipe_top_is_on_both_hands_and_lands_on_the_feet(clips, skel):
     feet = np.maximum(_surface(skel, pos, "foot_l"), _surface(skel, pos, "foot_r")) <= 0.02
     assert feet.sum() >= 8, f"both feet are down on only {feet.sum()} frames"
     assert np.all(tilt[feet] <= 125.0), "the feet are down only when the body is not over"
+
+
+def _foot_heading_deg(skel, pos, side):
+    d = _j(skel, pos, f"toe_{side}") - _j(skel, pos, f"foot_{side}")
+    return np.degrees(np.arctan2(d[:, 0], d[:, 2]))
+
+
+def test_swipe_feet_land_over_their_spot_without_a_slam(clips, skel):
+    """Read as a 30 fps score reads the 25 fps clip (Clip.sample between its frames): from
+    the whip's top to the crab, a foot near the floor does not slide into its plant, and it
+    turns onto its landing heading in the air, not in the frame it lands (the clip once
+    turned each foot ~150 deg between f15 and f16: sampled between them it swung 9 cm off
+    its path and slid 2-4 m/s over the floor)."""
+    from sequencer.checks.thresholds import THRESHOLDS
+    from sequencer.core.contacts import contact_rule
+    c = clips["swipe"]
+    gap, vmax = contact_rule("skate").gap_m, THRESHOLDS["skate_speed_max_m_s"]
+    for phase in np.arange(10) / 10:                  # where the 30 fps samples fall
+        t = 11.0 + (phase + np.arange(10)) * c.fps / 30.0
+        rot, tr = c.sample(t)
+        pos, _ = forward_kinematics(skel, rot, tr)
+        for side in "lr":
+            low = _surface(skel, pos, f"foot_{side}") <= gap
+            h = _j(skel, pos, f"foot_{side}")[:, [0, 2]]
+            v = np.linalg.norm(np.diff(h, axis=0), axis=1) * 30.0
+            slide = v[low[1:] & low[:-1]]
+            assert slide.size and slide.max() <= vmax, \
+                f"foot_{side} slides {slide.max():.2f} m/s near the floor at the landing"
+    pos = _posed(c, skel)
+    for side in "lr":
+        turn = np.abs((np.diff(_foot_heading_deg(skel, pos, side)[11:18]) + 180) % 360 - 180)
+        assert turn.max() <= 60.0, f"foot_{side} turns {turn.max():.0f} deg in one clip frame"

@@ -40,9 +40,10 @@ Checks
     *measured* (``core.contacts.touching`` with the ``[contacts.measured]`` rule of
     assets/lint_bands.toml), not read from the clip's declared masks.
  9. joint speed and acceleration (``sequencer.checks.motion``): every joint at most
-    joint_speed_max_m_s and joint_accel_max_m_s2 (per second, so the fps does not change
-    them), a loop across its seam too; a frame the clip declares an impact (``impact`` in
-    its key file, with a reason) is exempt, only that frame.
+    joint_speed_max_m_s and joint_accel_max_m_s2 (per second), a loop across its seam
+    too, a clip of another fps also resampled at the library's (``checks.resampled``, the
+    worse reading counts); a frame the clip declares an impact (``impact`` in its key
+    file, with a reason) is exempt, only that frame.
  10. skating (``sequencer.checks.motion``): contacts found from the motion (any watched
     effector within the [contacts.skate] gap on two or more frames) sliding faster than
     skate_speed_max_m_s, on at most skate_ratio_max of the contact frames; a declared
@@ -68,6 +69,7 @@ import numpy as np
 from sequencer.checks import measures as M
 from sequencer.checks import motion as MO
 from sequencer.checks import rates as RA
+from sequencer.checks import resampled as RS
 from sequencer.checks.bridges import (BRIDGE_MAX_M, BRIDGE_VELOCITY_MAX_M, bridge_endpoints,
                                       bridge_velocities, graph_violations, next_first)
 from sequencer.checks.thresholds import FLOOR_MAX_DEPTH_M, QUAT_NORM_TOL, THRESHOLDS
@@ -417,10 +419,10 @@ def airborne_mask(ranges, n: int) -> np.ndarray:
 
 def lint_clip(clip, skeleton, role: str | None = None, band: Band | None = None,
               airborne=None, exemptions: MO.Exemptions | None = None,
-              ) -> tuple[ClipRow, list[M.Violation]]:
+              play_fps: float | None = None) -> tuple[ClipRow, list[M.Violation]]:
     """Checks 0, 1, 3, 4, 4b, 5, 6, 9 and 10 on one clip (2 and 7 need the library).
     ``airborne``: (first, last) frame ranges the clip declares airborne (check 4b);
-    ``exemptions``: its declared impact frames and sweeps (checks 9 and 10)."""
+    ``exemptions``: its impacts and sweeps (9, 10); ``play_fps``: the library's (9, resampled)."""
     names = skeleton.names
     role = role or ("loop" if clip.loop else "oneshot")
     row = ClipRow(clip.name, role, clip.num_frames, clip.fps)
@@ -479,6 +481,7 @@ def lint_clip(clip, skeleton, role: str | None = None, band: Band | None = None,
                                         "rev/s", f"yaw rate outside its band {band.text} "
                                         f"({band.lo:.3f}-{band.hi:.3f} rev/s)"))
     recs += _motion_checks(clip, skeleton, row, exemptions or MO.Exemptions())
+    recs += RS.resampled_checks(clip, skeleton, row, play_fps, exemptions)
     row.violations = len(recs)
     return row, recs
 
@@ -552,7 +555,8 @@ def lint_library(library, clips: Mapping[str, object], skeleton,
         clip = clips[name]
         r, state = role.get(name, ("clip", None))
         row, recs = lint_clip(clip, skeleton, r, bands.get(state) if state else None,
-                              airborne.get(name), exemptions.get(name))
+                              airborne.get(name), exemptions.get(name),
+                              getattr(library, "fps", None))
         if state in expectations:
             row.contacts, crecs = check_expectation(clip, skeleton, expectations[state])
             row.violations += len(crecs)

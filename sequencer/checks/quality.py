@@ -48,7 +48,10 @@ def realism_table(rows: Sequence, real=None, real_source: str = "") -> str:
         f"{SKATE_RATIO_MAX * 100:g} % of its frames.",
         "",
         "Columns: the fastest joint (m/s) and the largest one-frame acceleration (m/s²), "
-        "per second so the fps does not change them; the skate ratio (% of the contact "
+        "per second so the fps does not change them, and for a clip whose fps is not the "
+        "library's (the swipe, 25 fps) the worse of its own reading and the reading a score "
+        "makes, the clip resampled at the library's fps over ten phases "
+        "(sequencer.checks.resampled); the skate ratio (% of the contact "
         "frames that slide, the count of contact frames in brackets; declared sweeps not "
         "counted); the lowest body surface over the clip (cm, negative: under the floor); "
         "the loop seam (cm, the largest joint jump from the last frame to the next "
