@@ -49,24 +49,38 @@ def test_showreel_uses_many_bridges_and_is_under_two_minutes():
 
 
 def test_showreel_requests_start_on_time_except_after_the_bail():
+    """Lateness is counted from the score's own time (sequencer/fsm/beats.py): a request
+    asked `on beat` may start up to one beat later, where the search moved it onto the
+    beat (docs/score-format.md); any other lateness is a fault of the fitting, except the
+    request right after the over-speed bail and recovery."""
+    score, _, p = resolved(SHOWREEL)
+    beat = p.fps * 60.0 / p.music["grid"]["tempo"]
+    on_beat = {r.line: r.on_beat for r in score.requests}
+    late = [r for r in p.requests
+            if r.late_frames is None or r.late_frames > (beat if on_beat.get(r.line) else 0)]
+    assert len(late) <= 1, [(r.line, r.move, r.late_frames) for r in late]
+
+
+def test_showreel_music_lasts_the_whole_showreel():
+    """The reel is never silent at its end: its track is at least as long as the plan."""
+    import soundfile as sf
     _, p = plan()
-    late = [r for r in p.requests if r.late_frames > 0]
-    # the only lateness allowed is the request right after the over-speed bail and recovery
-    assert len(late) <= 1, [(r.move, r.late_frames) for r in late]
+    path = Path(p.music["path"])
+    track_s = sf.info(str(path)).duration
+    assert track_s - p.music["offset"] >= p.frames / p.fps, (track_s, p.frames / p.fps)
 
 
 def test_showreel_is_danced_to_its_track_on_the_beat():
     """The showreel's music (the synthesised breakbeat) travels in the plan, and the moves
     it asks `on beat` land their accents on the beat. Measured: the share of accents within
-    one frame of their beat (docs/benchmarks.md): 81 % (35 of 43) since issue 21's
-    vocabulary; it was 90 % (37 of 41) on the 58-second showreel with `sync beats`. Not met
-    again: with the new moves `sync beats` made requests start up to 2.8 s late (the beat
-    search slows a move without holding the next request's time), and the last toprock's
-    fitted rate is 0.5 % off the tempo, so its accents drift from -1.5 to +0.6 frames."""
+    one frame of their beat (docs/benchmarks.md): 100 % (46 of 46, the largest +0.9 frames)
+    with the times fitted to the loops' natural exits (2026-12-23); issue 17's bar is 90 %.
+    It had fallen to 81 % with issue 21's vocabulary (a request right after an on-beat loop
+    that did not fall on its exit made the machine squeeze the loop's tail)."""
     import numpy as np
     _, p = plan()
     assert p.music["path"].endswith("assets/music/showreel.ogg")
     assert p.music["grid"]["tempo"] == 95 and p.music["offset"] == 0.12
     err = np.array([a["error_frames"] for a in p.accents])
     assert len(err) >= 40
-    assert np.mean(np.abs(err) <= 1.0) >= 0.8, np.round(err, 1)
+    assert np.mean(np.abs(err) <= 1.0) >= 0.9, np.round(err, 1)
