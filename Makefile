@@ -34,8 +34,10 @@ showreel: setup
 music: $(STAMPS)/venv
 	$(PY) -m sequencer.music.synth --showreel assets/music/showreel.ogg
 
+# two pytest-xdist workers (the suite is CPU-bound in one process: a second core sat idle);
+# loadgroup keeps each test file on one worker (tests/conftest.py groups them)
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 bench: setup
 	$(PY) bench/run.py

@@ -59,3 +59,18 @@ def library():
     from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
     return load_library(DEFAULT_LIBRARY_PATH)
 
+
+# `make test` runs the suite on two pytest-xdist workers with --dist loadgroup (Makefile).
+# Each test file is one group, so a file's module fixtures (a Dask cluster, reference
+# renders, a linted library) are set up once, on one worker, as in a one-process run; the
+# two files that read the showreel's resolve (tests/score_cache.py, ~40 s) share a group,
+# so it is resolved once. Without xdist (a single file, `pytest -q` alone) nothing changes.
+_SHARED_GROUPS = {"test_showreel.py": "showreel", "test_scores_quality.py": "showreel"}
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("dist", default="no") != "loadgroup":
+        return
+    for item in items:
+        name = item.path.name
+        item.add_marker(pytest.mark.xdist_group(_SHARED_GROUPS.get(name, name)))
