@@ -77,9 +77,8 @@ def test_the_machine_routes_through_it(name, library):
 SCORES = {
     "1990.to.footwork": "0:00 footwork.sixstep\n0:02 handspin.1990 for 2s\n0:05 footwork.sixstep\n",
     "suicide.to.footwork": "0:00 toprock\n0:02 suicide\n0:04 footwork.sixstep\n",
-    # (a swipe played at rate 1.00 is resampled from its 25 fps to 30 fps on phases that
-    # make its feet 290-310 m/s^2 in the bake, whatever bridge led in: "swipe x2" to the
-    # end does; scores/swipe.txt's timing plays it at 0.98 and bakes clean)
+    # (scores/swipe.txt's timing; until the swipe's landing was re-eased, a swipe played at
+    # rate 1.00 read 290-310 m/s^2 resampled at 30 fps: tests/test_lint_resampled.py)
     "windmill.to.swipe": "0:00 toprock\n0:03 windmill for 2s\n0:05.5 swipe x3\n0:12.5 toprock\n",
 }
 
