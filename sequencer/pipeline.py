@@ -62,14 +62,16 @@ def timeline_for_score(path, react: bool = False, library_dirs=None):
     return timeline_for_plan(plan, library)
 
 
-def with_bake_checks(plan, library: MoveLibrary, figures: dict | None = None):
+def with_bake_checks(plan, library: MoveLibrary, figures: dict | None = None, timeline=None):
     """The plan with the baked timeline's checks (sequencer.checks.timeline) added to its
     warnings, each as ``bake check: <message>`` (``--strict`` treats them like the plan's).
     ``figures``, when given, is filled with the take's motion figures: speed_m_s,
-    accel_m_s2, skate_ratio, contact_frames (``checks.timeline.timeline_figures``)."""
+    accel_m_s2, skate_ratio, contact_frames (``checks.timeline.timeline_figures``).
+    ``timeline``, when given, is this plan's bake (``timeline_for_plan(plan, library)``)
+    that the caller already has: it is checked instead of baking the plan again."""
     from sequencer.checks.timeline import check_timeline, timeline_figures
     from sequencer.core.plan import PlanWarning
-    tl = timeline_for_plan(plan, library)
+    tl = timeline_for_plan(plan, library) if timeline is None else timeline
     if plan.layers or plan.looks:      # what the bake did with them (bake/overlays.py)
         from sequencer.bake.overlays import held_off_warnings
         plan = replace(plan, layers=tl.plan.layers, looks=tl.plan.looks,

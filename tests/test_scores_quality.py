@@ -20,7 +20,7 @@ SKATE_MAX = THRESHOLDS["skate_ratio_max"]
 def test_the_score_bakes_within_the_limits_of_real_breaking(score):
     _, lib, plan = resolved(score)
     figures: dict = {}
-    checked = with_bake_checks(plan, lib, figures)
+    checked = with_bake_checks(plan, lib, figures, timeline=baked(score))
     motion = [w.message for w in checked.warnings if w.message.startswith("bake check:")
               and ("m/s" in w.message or "skating" in w.message)]
     assert not motion, f"{score.name}: " + "; ".join(motion[:5])
