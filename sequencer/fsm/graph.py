@@ -74,6 +74,8 @@ class Graph:
         self._speed_scale = self.skill ** scaling.speed_exp
         self._fatigue_scale = self.skill ** scaling.fatigue_exp
         self.fatigue: dict[str, FatigueLimit] = {f.state: f for f in library.fatigue}
+        # answers of fsm.route.find_route on this graph (a cache: the graph never changes)
+        self.route_memo: dict = {}
 
     # rates and limits: skill scales a state's speeds, its physical rate limit caps them
     def rate_cap(self, state: str) -> float:

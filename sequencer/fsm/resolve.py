@@ -33,10 +33,13 @@ def resolve(score: Score, library: MoveLibrary, *, react: bool = False) -> Plan:
     accents land on the beat grid (sequencer.fsm.beats); the plan carries the score's
     music (``Plan.music``) for the renderers, and the camera's shots (``Plan.shots``: the
     score's camera lines and automatic direction, sequencer.fsm.direct)."""
+    # one graph for every run, so the beat search's hundreds of resolves share its routes
+    graph = Graph(library, score.skill, as_fps(score.fps or library.fps))
+
     def run(reqs):
         return resolve_requests(reqs, library, fps=score.fps, skill=score.skill,
                                 end_frame=score.end_frame, react=react, path=score.path,
-                                title=score.title)
+                                title=score.title, graph=graph)
 
     reqs = requests_from_score(score)
     plan = run(reqs)
@@ -80,11 +83,17 @@ class _Collected:
 
 def resolve_requests(requests: Sequence[Req], library: MoveLibrary, *, fps: int | None = None,
                      skill: float = 1.0, end_frame: int | None = None, react: bool = False,
-                     path: str = "<score>", title: str | None = None) -> Plan:
-    """The machine on the machine's own requests (see ``resolve`` for a parsed Score)."""
+                     path: str = "<score>", title: str | None = None,
+                     graph: Graph | None = None) -> Plan:
+    """The machine on the machine's own requests (see ``resolve`` for a parsed Score).
+    ``graph``: the library's Graph at this skill and fps, to share between runs (its route
+    answers are kept on it); made here when not given."""
     fps = as_fps(fps or library.fps)  # an int, or an exact NTSC rate (core.rate)
     check_skill(library, skill)
-    graph = Graph(library, skill, fps)
+    if graph is None:
+        graph = Graph(library, skill, fps)
+    elif graph.library is not library or graph.skill != float(skill) or graph.fps != fps:
+        raise ValueError("resolve_requests: the graph is for another library, skill or fps")
     reqs, skill_warnings = apply_min_skill(library, tuple(requests), float(skill), path)
     order = tuple(sorted(range(len(reqs)), key=lambda i: (reqs[i].frame, reqs[i].index)))
     machine = Machine(graph, reqs, order, react, end_frame, path)

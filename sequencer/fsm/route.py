@@ -74,6 +74,20 @@ class Route:
 
 def find_route(graph: Graph, src: str, phase: float, dst: str, src_rate: float, dst_rate: float,
                first_edge: Edge | None = None) -> Route | None:
+    """Shortest route by time from ``src`` at clip frame ``phase`` to ``dst`` (see
+    ``_find_route``). A pure function of its arguments on a graph that does not change
+    after construction, and a Route is immutable, so the answers are kept on the graph:
+    the beat search resolves a score hundreds of times with the same questions (the
+    showreel asked 80,000, most of them repeats)."""
+    key = (src, float(phase), dst, float(src_rate), float(dst_rate), first_edge)
+    memo = graph.route_memo
+    if key not in memo:
+        memo[key] = _find_route(graph, src, phase, dst, src_rate, dst_rate, first_edge)
+    return memo[key]
+
+
+def _find_route(graph: Graph, src: str, phase: float, dst: str, src_rate: float, dst_rate: float,
+                first_edge: Edge | None = None) -> Route | None:
     """Shortest route by time from ``src`` at clip frame ``phase`` to ``dst``.
 
     Costs, all from the data, in score frames: the wait in each state from where it was
