@@ -127,3 +127,19 @@ def test_a_route_never_passes_through_a_move_the_dancers_skill_does_not_allow():
     assert "gate" not in r_low.states and r_low.states == ("rock", "a", "frz")
     assert r_high.states == ("rock", "gate", "frz")
     assert find_route(low, "rock", 0.0, "gate", 1.0, 1.0).states == ("rock", "gate")
+
+
+def test_route_answers_are_kept_on_the_graph_and_a_graph_is_only_shared_when_it_fits():
+    """find_route's memo gives the same (immutable) answer again, and a fresh graph's answer
+    equals it; resolve_requests refuses a graph made for another skill."""
+    from sequencer.fsm import Req, resolve_requests
+    library = make_library()
+    graph = Graph(library)
+    first = find_route(graph, "rock", 0.0, "hs.drill", 1.0, 1.0)
+    assert find_route(graph, "rock", 0.0, "hs.drill", 1.0, 1.0) is first
+    assert find_route(Graph(library), "rock", 0.0, "hs.drill", 1.0, 1.0) == first
+    reqs = [Req(0, 0, "a")]
+    shared = resolve_requests(reqs, library, graph=graph)
+    assert shared == resolve_requests(reqs, library)
+    with pytest.raises(ValueError):
+        resolve_requests(reqs, library, skill=1.5, graph=graph)
