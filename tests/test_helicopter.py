@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import bridge_checks as bc  # tests/ is on the path
 from build_compare import assert_same_clip
 
 from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
@@ -119,22 +120,11 @@ def test_speed_and_acceleration_stay_near_the_real_takes(sk, take):
 
 
 def test_a_score_through_the_helicopter_bakes_clean(library):
-    from sequencer.api import bake, parse_score, resolve
-    from sequencer.pipeline import with_bake_checks
     text = ("0:00 toprock\n0:02 helicopter for 3s\n0:06 toprock\n"
             "0:09 footwork.sixstep for 2s\n0:12 helicopter for 2s\n0:15 footwork.sixstep\n")
-    plan = resolve(parse_score(text, library=library), library)
-    clips = [s.clip for s in plan.segments]
-    for name in MINE:
-        assert name in clips, (name, clips)
-    figures: dict = {}
-    checked = with_bake_checks(plan, library, figures)
-    bake_warnings = [w.message for w in checked.warnings if w.message.startswith("bake check")]
-    assert bake_warnings == []
-    assert figures["speed_m_s"] <= 12.0 and figures["accel_m_s2"] <= 270.0
-    assert figures["skate_ratio"] <= 0.05
-    a, b = bake(plan, library), bake(plan, library)
-    assert np.array_equal(a.rotations, b.rotations)
+    plan, _ = bc.resolve_through(library, text, MINE)
+    _, figures = bc.assert_bakes_clean(plan, library, every_bake_check=True)
+    assert figures["accel_m_s2"] <= 270.0, figures
 
 
 # ----------------------------------------------------------------------------- the tools

@@ -5,12 +5,11 @@ name), built from its key file, lint clean, reachable, and requestable by name i
 that bakes clean."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
+import bridge_checks as bc  # tests/ is on the path
 from clip_lint import lint_clips
-from build_compare import assert_same_clip
 
-from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
+from sequencer.authoring.build import BUILT_DIR, KEYS_DIR
 from sequencer.core.clip import load_clip
 
 ONE_SHOTS = ("kneedrop", "coindrop", "standup", "kipup", "suicide")
@@ -67,11 +66,7 @@ def test_each_move_is_reachable_and_has_its_ways_in_and_out(library):
 
 @pytest.mark.parametrize("name", STATES + BRIDGES)
 def test_the_committed_clip_is_what_its_key_file_builds(name, sk, library, tmp_path):
-    clip = build_all(library, sk, only={name})[name]
-    write_clip(clip, tmp_path / f"{name}.npz")
-    write_clip(clip, tmp_path / "again.npz")          # bytes: stable on one machine
-    assert (tmp_path / f"{name}.npz").read_bytes() == (tmp_path / "again.npz").read_bytes()
-    assert_same_clip(clip, load_clip(BUILT_DIR / f"{name}.npz"), name)   # across CPUs
+    bc.assert_rebuilds(library, sk, [name], tmp_path)   # across CPUs; bytes on one machine
 
 
 # ----------------------------------------------------------------------------- the linter
@@ -130,17 +125,5 @@ def test_the_moves_touch_the_floor_as_they_should(sk):
      ("toprock.to.suicide", "suicide", "suicide.to.kipup", "kipup", "kipup.to.toprock")),
 ])
 def test_a_score_asking_for_the_move_by_name_bakes_clean(library, text, wants):
-    from sequencer.api import bake, parse_score, resolve
-    from sequencer.pipeline import with_bake_checks
-    plan = resolve(parse_score(text, library=library), library)
-    clips = [s.clip for s in plan.segments]
-    for name in wants:
-        assert name in clips, (name, clips)
-
-    figures: dict = {}
-    checked = with_bake_checks(plan, library, figures)
-    bad = [w.message for w in checked.warnings if w.message.startswith("bake check")]
-    assert bad == []
-    assert figures["speed_m_s"] <= 12.0 and figures["skate_ratio"] <= 0.05
-    a, b = bake(plan, library), bake(plan, library)
-    assert np.array_equal(a.rotations, b.rotations)
+    plan, _ = bc.resolve_through(library, text, wants)
+    bc.assert_bakes_clean(plan, library, every_bake_check=True)

@@ -7,16 +7,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import bridge_checks as bc  # tests/ is on the path
 from clip_lint import lint_clips
 
-from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
+from sequencer.authoring.build import BUILT_DIR, KEYS_DIR
 from sequencer.checks.lint import load_bands, load_expectations
 from sequencer.core.clip import load_clip
 from sequencer.core.errors import AssetError, ScoreError
 from sequencer.core.kinematics import forward_kinematics
 from sequencer.library.manifest import DEFAULT_LIBRARY_PATH, load_library
 
-from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
 
 #: state -> its clip, and what the state needs around it to lint (the bridges' other ends)
 STATES = ("backspin", "turtle", "handspin.1990", "freeze.baby", "freeze.headstand", "freeze.airchair")
@@ -69,11 +69,7 @@ def test_each_move_can_be_entered_and_left(library):
 def test_the_committed_clip_is_what_its_key_file_builds(name, sk, library, tmp_path):
     """Rebuilt from its key file it matches the committed clip (within build_compare's
     tolerance: builds differ in the last bit across CPUs), and two builds are the same bytes."""
-    clip = build_all(library, sk, only={name})[name]
-    assert_same_clip(clip, load_clip(BUILT_DIR / f"{name}.npz"), name)
-    write_clip(clip, tmp_path / "a.npz")
-    write_clip(build_all(library, sk, only={name})[name], tmp_path / "b.npz")
-    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    bc.assert_rebuilds(library, sk, [name], tmp_path)
 
 
 # ----------------------------------------------------------------------------- the linter

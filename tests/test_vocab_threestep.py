@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import bridge_checks as bc  # tests/ is on the path
 from clip_lint import lint_clips
 
-from sequencer.authoring.build import BUILT_DIR, KEYS_DIR, build_all, write_clip
+from sequencer.authoring.build import BUILT_DIR, KEYS_DIR
 from sequencer.core.clip import load_clip
 from sequencer.core.kinematics import forward_kinematics
 
-from build_compare import assert_same_clip  # noqa: E402  (tests/ is on the path)
 
 STATE = "footwork.threestep"
 BRIDGES = ("sixstep.to.threestep", "threestep.to.sixstep")
@@ -51,11 +51,7 @@ def test_it_is_reachable_from_and_to_the_other_moves(library):
 def test_the_committed_clip_is_what_its_key_file_builds(name, sk, library, tmp_path):
     """Rebuilt from its key file it matches the committed clip (within build_compare's
     tolerance: builds differ in the last bit across CPUs), and two builds are the same bytes."""
-    clip = build_all(library, sk, only={name})[name]
-    assert_same_clip(clip, load_clip(BUILT_DIR / f"{name}.npz"), name)
-    write_clip(clip, tmp_path / "a.npz")
-    write_clip(build_all(library, sk, only={name})[name], tmp_path / "b.npz")
-    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    bc.assert_rebuilds(library, sk, [name], tmp_path)
 
 
 # ----------------------------------------------------------------------------- the linter
@@ -103,17 +99,7 @@ def test_hands_hold_the_floor_and_the_feet_walk_a_triangle(sk):
 
 # ----------------------------------------------------------------------------- in a score
 def test_a_score_asking_for_it_by_name_bakes_clean(library):
-    from sequencer.api import bake, parse_score, resolve
-    from sequencer.pipeline import with_bake_checks
     text = "0:00 footwork.sixstep\n0:02 footwork.threestep for 3s\n0:06 footwork.sixstep\n"
-    plan = resolve(parse_score(text, library=library), library)
-    clips = [s.clip for s in plan.segments]
-    for name in ("sixstep.to.threestep", STATE, "threestep.to.sixstep"):
-        assert name in clips, (name, clips)
-    figures: dict = {}
-    checked = with_bake_checks(plan, library, figures)
-    bad = [w.message for w in checked.warnings if w.message.startswith("bake check")]
-    assert bad == []
-    assert figures["speed_m_s"] <= 12.0 and figures["skate_ratio"] <= 0.05
-    a, b = bake(plan, library), bake(plan, library)
-    assert np.array_equal(a.rotations, b.rotations)
+    plan, _ = bc.resolve_through(library, text, ("sixstep.to.threestep", STATE,
+                                                 "threestep.to.sixstep"))
+    bc.assert_bakes_clean(plan, library, every_bake_check=True)
