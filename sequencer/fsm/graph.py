@@ -100,7 +100,8 @@ class Graph:
 
     def bridge_ramp(self, edge: Edge, rate_from: float, rate_to: float) -> tuple[float, float]:
         """The bridge's rate ramp from the state it leaves to the one it enters, each end
-        capped at the bridge's rate limit (the states ease to it: sequencer.fsm.seams)."""
+        capped at the bridge's rate limit (a state playing faster than the cap steps down to
+        it at the seam: no easing yet, docs/fsm.md)."""
         cap = self.bridge_cap(edge)
         return min(rate_from, cap), min(rate_to, cap)
 
