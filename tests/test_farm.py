@@ -346,15 +346,38 @@ def test_resume_png_renders_only_missing_frames(tmp_path, tl, client, reference)
 
 
 def hold_chunks_from_2(timeline_path, opts, engine, meta):
-    """Chunks 0-1 render; later chunks wait for 'release' and then give up."""
+    """Chunks 0-1 render; later chunks are held until 'release', then give up.
+
+    A held chunk must not sit on a worker while chunk 0 or 1 still waits for one: the
+    scheduler may hand chunk 2 or 3 to a free worker first (work stealing, a worker back
+    from a restart), and two blocked workers would then never let the two segments the
+    test interrupts on appear (the CI failure of stop 25: chunk 3 "abandoned" after three
+    30 s holds). So until both segments exist a held chunk fails at once and is retried
+    (the test allows the most retries, each holding a second), freeing its worker; only then does it block."""
     from sequencer.farm.chunks import render_chunk
     folder = _folder(opts)
     if meta["chunk"] >= 2:
+        segs = folder / f".{_final_name(opts)}.farm" / "segments"
+        wait = time.time() + 1.0
+        while _segments(segs) < 2:
+            if time.time() > wait:
+                raise RuntimeError("held: chunks 0-1 are not done yet")
+            time.sleep(0.05)
         deadline = time.time() + 30
         while not (folder / "release").exists() and time.time() < deadline:
             time.sleep(0.05)
         raise RuntimeError("abandoned")
     return render_chunk(timeline_path, opts, engine, meta)
+
+
+def _segments(segs: Path) -> int:
+    """How many finished segments the job folder holds (none before it exists)."""
+    return len([p for p in segs.iterdir() if p.suffix == ".mp4"]) if segs.is_dir() else 0
+
+
+def _final_name(opts) -> str:
+    """The final MP4's name, from a segment's options (the job folder is .<name>.farm)."""
+    return Path(opts.out).parents[1].name[1:-len(".farm")]
 
 
 def record_chunks(timeline_path, opts, engine, meta):
@@ -368,20 +391,28 @@ def test_resume_mp4_after_an_interrupt_renders_only_missing_segments(tmp_path, t
     out = tmp_path / "i.mp4"
     segs = tmp_path / ".i.mp4.farm" / "segments"
 
+    fired = []
+
     def interrupt_when_two_segments_exist():
-        deadline = time.time() + 30
+        deadline = time.time() + 60
         while time.time() < deadline:
-            if segs.is_dir() and len([p for p in segs.iterdir() if p.suffix == ".mp4"]) >= 2:
+            if _segments(segs) >= 2:
+                fired.append(time.time())
                 _thread.interrupt_main()
                 return
             time.sleep(0.02)
 
     from sequencer.core import interrupt
+    from sequencer.farm.runner import FarmFailure
     th = threading.Thread(target=interrupt_when_two_segments_exist, daemon=True)
     th.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            _farm(tl, out, "mp4", client, chunk=3, chunk_fn=hold_chunks_from_2)  # 4 chunks
+            try:
+                _farm(tl, out, "mp4", client, chunk=3, retries=10,
+                      chunk_fn=hold_chunks_from_2)  # 4 chunks
+            except FarmFailure as e:   # say whether the interrupt came at all
+                pytest.fail(f"no interrupt ended the job (interrupt sent: {bool(fired)}): {e}")
     finally:
         th.join()
         # an earlier CLI test (main) may have installed the project's handler: it keeps
