@@ -6,8 +6,17 @@ joint of every clip, bridge and baked timeline is held to the limits of the
 ``[thresholds]`` table of assets/lint_bands.toml, in seconds so that the fps does not
 change them:
 
-    joint speed          |p[f+1] - p[f]| x fps                   <= joint_speed_max_m_s
-    joint acceleration   |p[f+1] - 2 p[f] + p[f-1]| x fps^2      <= joint_accel_max_m_s2
+    joint speed          |p[f+h] - p[f]| x fps / h                     <= joint_speed_max_m_s
+    joint acceleration   |p[f+h] - 2 p[f] + p[f-h]| x (fps / h)^2      <= joint_accel_max_m_s2
+
+read over steps of h = round(fps / motion_read_fps) frames, at least one (``read_step``):
+one frame at 24, 25 and 30 fps, two at 50 and 60. The yardstick was measured over 1/30 s
+steps, and a motion should read the same figures whatever frame rate it is baked at: the
+baker joins clip frames (30 fps) by slerp, so at 60 fps the velocity changes at every
+other frame, and a one-frame stencil would read every clip frame's turn as twice the
+acceleration (the windmill score: 268 m/s^2 at 30 fps, 610 at 60) for the same path on
+screen. Read over 1/30 s it reads 268 at both. A pop is no harder to pass: a joint that
+jumps d for one 1/30 s step reads the same figure at either rate.
 
 Skating is found from the motion, not from the contacts a clip declares: a contact is any
 effector of the ``[skating]`` table within the ``[contacts.skate]`` gap of the floor (after
@@ -49,7 +58,7 @@ from sequencer.core.contacts import RULES_PATH, ContactRule, contact_rule, touch
 from sequencer.core.errors import AssetError
 from sequencer.core.files import read_toml
 
-__all__ = ["SPEED_MAX", "ACCEL_MAX", "SKATE_SPEED_MAX", "SKATE_RATIO_MAX", "Skating",
+__all__ = ["SPEED_MAX", "ACCEL_MAX", "READ_FPS", "read_step", "SKATE_SPEED_MAX", "SKATE_RATIO_MAX", "Skating",
            "skating_setup", "load_skating", "Exemptions", "load_exemptions", "joint_speed",
            "joint_accel", "speed_violations", "slide_steps", "slide_speeds", "SkateResult", "skating",
            "skate_violations", "timeline_masks"]
@@ -58,6 +67,13 @@ SPEED_MAX = THRESHOLDS["joint_speed_max_m_s"]
 ACCEL_MAX = THRESHOLDS["joint_accel_max_m_s2"]
 SKATE_SPEED_MAX = THRESHOLDS["skate_speed_max_m_s"]
 SKATE_RATIO_MAX = THRESHOLDS["skate_ratio_max"]
+READ_FPS = THRESHOLDS["motion_read_fps"]
+
+
+def read_step(fps: float) -> int:
+    """Frames per step over which speed and acceleration are read at ``fps`` (module
+    docstring): round(fps / motion_read_fps), at least 1."""
+    return max(1, int(round(float(fps) / READ_FPS)))
 
 
 # ------------------------------------------------------------------ data
@@ -167,34 +183,45 @@ def load_exemptions(keys_dir: str | Path | None) -> dict[str, Exemptions]:
 BLOCK = 8192
 
 
-def _blockwise_diff_norm(positions: np.ndarray, n: int, scale: float) -> np.ndarray:
-    """|n-th difference of p| x scale along the samples, (N-n, J), computed in blocks."""
+def _blockwise_diff_norm(positions: np.ndarray, n: int, scale: float, h: int = 1) -> np.ndarray:
+    """|n-th difference of p over steps of h samples| x scale, (N - n h, J), in blocks."""
     p = np.asarray(positions)
     N = p.shape[0]
-    out = np.empty((max(0, N - n),) + p.shape[1:-1], dtype=np.float64)
-    for a in range(0, max(0, N - n), BLOCK):
-        b = min(N - n, a + BLOCK)
-        d = np.diff(np.asarray(p[a:b + n], dtype=np.float64), n=n, axis=0)
+    m = max(0, N - n * h)
+    out = np.empty((m,) + p.shape[1:-1], dtype=np.float64)
+    for a in range(0, m, BLOCK):
+        b = min(m, a + BLOCK)
+        x = np.asarray(p[a:b + n * h], dtype=np.float64)
+        d = x[n * h:] - x[:-n * h] if n == 1 else x[2 * h:] - 2.0 * x[h:-h] + x[:-2 * h]
         out[a:b] = np.linalg.norm(d, axis=-1) * scale
     return out
 
 
-def joint_speed(positions: np.ndarray, fps: float) -> np.ndarray:
-    """|p[f+1] - p[f]| x fps, (N-1, J) m/s: entry k is the step from sample k to k+1."""
-    return _blockwise_diff_norm(positions, 1, float(fps))
+def joint_speed(positions: np.ndarray, fps: float, h: int = 1) -> np.ndarray:
+    """|p[f+h] - p[f]| x fps / h, (N-h, J) m/s: entry k is the step from sample k to k+h."""
+    return _blockwise_diff_norm(positions, 1, float(fps) / h, h)
 
 
-def joint_accel(positions: np.ndarray, fps: float) -> np.ndarray:
-    """|p[f+1] - 2 p[f] + p[f-1]| x fps^2, (N-2, J) m/s^2: entry k is at sample k + 1."""
-    return _blockwise_diff_norm(positions, 2, float(fps) ** 2)
+def joint_accel(positions: np.ndarray, fps: float, h: int = 1) -> np.ndarray:
+    """|p[f+h] - 2 p[f] + p[f-h]| x (fps / h)^2, (N-2h, J) m/s^2: entry k is at sample k + h."""
+    return _blockwise_diff_norm(positions, 2, (float(fps) / h) ** 2, h)
+
+
+def _touched(mask: np.ndarray, lo: int, hi: int, m: int) -> np.ndarray:
+    """(m,) bool: entry k is True when mask is True anywhere in samples k+lo .. k+hi."""
+    out = np.zeros(m, bool)
+    for d in range(lo, hi + 1):
+        out |= mask[d:d + m]
+    return out
 
 
 def speed_violations(positions: np.ndarray, fps: float, frames: Sequence[int] | None = None,
                      impact: np.ndarray | None = None, names=None, clip: str = "",
                      speed_max: float = SPEED_MAX, accel_max: float = ACCEL_MAX,
                      ) -> tuple[float, float, list[Violation]]:
-    """Speed and acceleration of every joint over N samples: (worst speed m/s, worst
-    acceleration m/s^2, records), outside declared impact frames.
+    """Speed and acceleration of every joint over N samples, read over steps of
+    ``read_step(fps)`` samples: (worst speed m/s, worst acceleration m/s^2, records),
+    outside declared impact frames.
 
     frames : (N,) the frame number each sample shows (a loop's samples past its end wrap;
              a timeline's are its own frames); records name these
@@ -207,19 +234,21 @@ def speed_violations(positions: np.ndarray, fps: float, frames: Sequence[int] | 
     impact = np.zeros(n, bool) if impact is None else np.asarray(impact, bool)
     recs: list[Violation] = []
     worst_v = worst_a = 0.0
-    if n >= 2:
-        v = joint_speed(p, fps)
-        v[impact[1:] | impact[:-1]] = 0.0          # in place: no second (N, J) array
+    h = read_step(fps)
+    if n >= h + 1:
+        v = joint_speed(p, fps, h)
+        v[_touched(impact, 0, h, n - h)] = 0.0     # in place: no second (N, J) array
         worst_v = float(v.max())
-        recs += _runs(v, v > speed_max, frames[1:], "joint.speed", speed_max, "m/s", names,
+        recs += _runs(v, v > speed_max, frames[h:], "joint.speed", speed_max, "m/s", names,
                       clip, "joint faster than real breaking (step into this frame)")
         del v
-    if n >= 3:
-        a = joint_accel(p, fps)
-        a[impact[1:-1]] = 0.0
+    if n >= 2 * h + 1:
+        a = joint_accel(p, fps, h)
+        a[_touched(impact, 1, 2 * h - 1, n - 2 * h)] = 0.0
         worst_a = float(a.max())
-        recs += _runs(a, a > accel_max, frames[1:-1], "joint.accel", accel_max, "m/s²", names,
-                      clip, "one-frame acceleration beyond real breaking")
+        recs += _runs(a, a > accel_max, frames[h:n - h], "joint.accel", accel_max, "m/s²",
+                      names, clip, "one-frame acceleration beyond real breaking"
+                      if h == 1 else f"acceleration beyond real breaking (read over {h} frames)")
     return worst_v, worst_a, recs
 
 

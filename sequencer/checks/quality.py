@@ -47,8 +47,9 @@ def realism_table(rows: Sequence, real=None, real_source: str = "") -> str:
         f"its radius, on 2+ frames) slides at most {SKATE_SPEED_MAX:g} m/s on all but "
         f"{SKATE_RATIO_MAX * 100:g} % of its frames.",
         "",
-        "Columns: the fastest joint (m/s) and the largest one-frame acceleration (m/s²), "
-        "per second so the fps does not change them, and for a clip whose fps is not the "
+        "Columns: the fastest joint (m/s) and the largest acceleration (m/s²), per second "
+        "and read over steps of 1/30 s (one frame at 24-30 fps, two at 50-60: "
+        "sequencer.checks.motion) so the fps does not change them, and for a clip whose fps is not the "
         "library's (the swipe, 25 fps) the worse of its own reading and the reading a score "
         "makes, the clip resampled at the library's fps over ten phases "
         "(sequencer.checks.resampled); the skate ratio (% of the contact "

@@ -19,7 +19,7 @@ NAMES = ("seam_ratio", "seam_percentile", "seam_floor_m", "bridge_max_m", "bridg
          "plant_max_height_m", "plant_max_slide_m", "floor_max_depth_m", "grounded_max_m",
          "hyperextension_max_deg", "quat_norm_tol", "continuity_slack_m",
          "continuity_context_frames", "joint_speed_max_m_s", "joint_accel_max_m_s2",
-         "skate_speed_max_m_s", "skate_ratio_max")
+         "motion_read_fps", "skate_speed_max_m_s", "skate_ratio_max")
 _WHOLE = ("continuity_context_frames",)
 
 
