@@ -60,6 +60,7 @@ from sequencer.core.floor import lift_above_floor
 from sequencer.core.kinematics import align_on_floor, apply_floor_transform, chain_world, forward_kinematics, heading_joint
 from sequencer.core.kinematics import world_arrays
 from sequencer.core.plan import Plan, Segment
+from sequencer.core.speed import peak_accel, peak_step
 from sequencer.bake.overlays import apply_overlays
 from sequencer.core.timeline import Timeline
 
@@ -244,8 +245,8 @@ def pin_shared_contacts(skeleton, rot: np.ndarray, root: np.ndarray, segment: np
             new = pos[a0:min(F, stop + 2)].copy()
             new[b - a0:stop - a0], _ = forward_kinematics(skeleton, tried, root[b:stop])
             was = pos[a0:min(F, stop + 2)]
-            if (_peak_accel(new) <= _peak_accel(was) + 1e-9
-                    and _peak_step(new) <= _peak_step(was) + 1e-9):
+            if (peak_accel(new) <= peak_accel(was) + 1e-9
+                    and peak_step(new) <= peak_step(was) + 1e-9):
                 rot[b:stop] = tried                 # a pin that adds no jolt of its own
                 #                                     and no faster step (its ease-out)
                 pos[a0:min(F, stop + 2)] = new
@@ -293,25 +294,11 @@ def pin_sliding_contacts(skeleton, rot: np.ndarray, root: np.ndarray, fps: float
             new = pos[a0:a1].copy()
             new[s0 - a0:s1 - a0], _ = forward_kinematics(skeleton, tried, root[s0:s1])
             was = pos[a0:a1]
-            if (_peak_accel(new) <= _peak_accel(was) + 1e-9
-                    and _peak_step(new) <= _peak_step(was) + 1e-9):
+            if (peak_accel(new) <= peak_accel(was) + 1e-9
+                    and peak_step(new) <= peak_step(was) + 1e-9):
                 rot[s0:s1] = tried
                 pos[a0:a1] = new
     return rot
-
-
-def _peak_step(p: np.ndarray) -> float:
-    """The largest |p[f+1] - p[f]| of a stretch of positions (n, J, 3), m/frame."""
-    if len(p) < 2:
-        return 0.0
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=-1).max())
-
-
-def _peak_accel(p: np.ndarray) -> float:
-    """The largest |p[f+1] - 2 p[f] + p[f-1]| of a stretch of positions (n, J, 3), m/frame^2."""
-    if len(p) < 3:
-        return 0.0
-    return float(np.linalg.norm(np.diff(p, n=2, axis=0), axis=-1).max())
 
 
 def _alignment(prev_end, r0, t0, skeleton, root_j, spine_j) -> tuple[float, np.ndarray]:
@@ -371,7 +358,7 @@ def _crossfade(skeleton, prev_play, r, t, nf: int, fps: float):
 def _fastest(skeleton, r, t, fps: float) -> float:
     """The fastest joint (m/s) of a sampled track."""
     pos, _ = forward_kinematics(skeleton, Q.normalize(r), t)
-    return _peak_step(pos) * fps
+    return peak_step(pos) * fps
 
 
 @lru_cache(maxsize=None)

@@ -26,6 +26,7 @@ import numpy as np
 from sequencer.core import quat as Q
 from sequencer.core.contacts import contact_rule
 from sequencer.core.skeleton import ancestors
+from sequencer.core.speed import joint_accel, joint_speed, read_step
 
 __all__ = ["apply_overlays", "ease_curve", "hold_factor", "hann_smooth", "hold_off", "low_frames",
            "held_off_warnings", "guarded_blend", "too_fast"]
@@ -124,21 +125,22 @@ def _watched() -> frozenset:
 
 def too_fast(pos: np.ndarray, base: np.ndarray, fps: float) -> np.ndarray:
     """(n,) bool: frames where some joint of ``pos`` (n, J, 3) is faster or accelerates
-    harder than the timeline checks allow ([thresholds] of assets/lint_bands.toml) and
-    than the same joint in ``base`` (the move underneath: its own figures are its own)."""
+    harder than the timeline checks allow ([thresholds] of assets/lint_bands.toml, read
+    over the same steps: core.speed) and than the same joint in ``base`` (the move
+    underneath: its own figures are its own)."""
     th = _bands()["thresholds"]
     vmax, amax = float(th["joint_speed_max_m_s"]), float(th["joint_accel_max_m_s2"])
-    bad = np.zeros(len(pos), bool)
-    if len(pos) < 3:
+    h = read_step(fps, float(th["motion_read_fps"]))
+    n = len(pos)
+    bad = np.zeros(n, bool)
+    if n < 2 * h + 1:
         return bad
-    v = np.linalg.norm(np.diff(pos, axis=0), axis=-1) * fps
-    v0 = np.linalg.norm(np.diff(base, axis=0), axis=-1) * fps
-    step = ((v > vmax) & (v > v0 + 1e-6)).any(axis=1)
-    bad[:-1] |= step
-    bad[1:] |= step
-    a = np.linalg.norm(np.diff(pos, n=2, axis=0), axis=-1) * fps * fps
-    a0 = np.linalg.norm(np.diff(base, n=2, axis=0), axis=-1) * fps * fps
-    bad[1:-1] |= ((a > amax) & (a > a0 + 1e-6)).any(axis=1)
+    v, v0 = joint_speed(pos, fps, h), joint_speed(base, fps, h)
+    step = ((v > vmax) & (v > v0 + 1e-6)).any(axis=1)      # the step from k to k + h
+    for d in range(h + 1):
+        bad[d:n - h + d] |= step
+    a, a0 = joint_accel(pos, fps, h), joint_accel(base, fps, h)
+    bad[h:n - h] |= ((a > amax) & (a > a0 + 1e-6)).any(axis=1)
     return bad
 
 

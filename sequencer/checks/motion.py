@@ -57,6 +57,8 @@ from sequencer.core import quat as Q
 from sequencer.core.contacts import RULES_PATH, ContactRule, contact_rule, touching
 from sequencer.core.errors import AssetError
 from sequencer.core.files import read_toml
+from sequencer.core.speed import joint_accel, joint_speed
+from sequencer.core.speed import read_step as core_read_step
 
 __all__ = ["SPEED_MAX", "ACCEL_MAX", "READ_FPS", "read_step", "SKATE_SPEED_MAX", "SKATE_RATIO_MAX", "Skating",
            "skating_setup", "load_skating", "Exemptions", "load_exemptions", "joint_speed",
@@ -73,7 +75,7 @@ READ_FPS = THRESHOLDS["motion_read_fps"]
 def read_step(fps: float) -> int:
     """Frames per step over which speed and acceleration are read at ``fps`` (module
     docstring): round(fps / motion_read_fps), at least 1."""
-    return max(1, int(round(float(fps) / READ_FPS)))
+    return core_read_step(fps, READ_FPS)
 
 
 # ------------------------------------------------------------------ data
@@ -178,33 +180,7 @@ def load_exemptions(keys_dir: str | Path | None) -> dict[str, Exemptions]:
 
 
 # ------------------------------------------------------------------ speed and acceleration
-#: samples differenced at a time (float64 within a block): a 2-hour take never makes a
-#: float64 copy of all its positions (issue 22, bounded memory); the values are the same
-BLOCK = 8192
-
-
-def _blockwise_diff_norm(positions: np.ndarray, n: int, scale: float, h: int = 1) -> np.ndarray:
-    """|n-th difference of p over steps of h samples| x scale, (N - n h, J), in blocks."""
-    p = np.asarray(positions)
-    N = p.shape[0]
-    m = max(0, N - n * h)
-    out = np.empty((m,) + p.shape[1:-1], dtype=np.float64)
-    for a in range(0, m, BLOCK):
-        b = min(m, a + BLOCK)
-        x = np.asarray(p[a:b + n * h], dtype=np.float64)
-        d = x[n * h:] - x[:-n * h] if n == 1 else x[2 * h:] - 2.0 * x[h:-h] + x[:-2 * h]
-        out[a:b] = np.linalg.norm(d, axis=-1) * scale
-    return out
-
-
-def joint_speed(positions: np.ndarray, fps: float, h: int = 1) -> np.ndarray:
-    """|p[f+h] - p[f]| x fps / h, (N-h, J) m/s: entry k is the step from sample k to k+h."""
-    return _blockwise_diff_norm(positions, 1, float(fps) / h, h)
-
-
-def joint_accel(positions: np.ndarray, fps: float, h: int = 1) -> np.ndarray:
-    """|p[f+h] - 2 p[f] + p[f-h]| x (fps / h)^2, (N-2h, J) m/s^2: entry k is at sample k + h."""
-    return _blockwise_diff_norm(positions, 2, (float(fps) / h) ** 2, h)
+# the differences themselves: sequencer.core.speed (joint_speed, joint_accel, re-exported)
 
 
 def _touched(mask: np.ndarray, lo: int, hi: int, m: int) -> np.ndarray:

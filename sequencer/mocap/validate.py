@@ -37,19 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sequencer.checks.motion import ACCEL_MAX, SPEED_MAX, joint_accel, joint_speed
 from sequencer.core.skeleton import is_ancestor
-
-try:  # the linter's kernels (issue 15); the same formulas as checks.measures otherwise
-    from sequencer.checks.motion import ACCEL_MAX, SPEED_MAX, joint_accel, joint_speed
-except ImportError:  # pragma: no cover - only before the MOTION engineer's checks land
-    SPEED_MAX, ACCEL_MAX = 12.0, 270.0
-
-    def joint_speed(positions, fps):
-        return np.linalg.norm(np.diff(positions, axis=0), axis=-1) * float(fps)
-
-    def joint_accel(positions, fps):
-        return np.linalg.norm(np.diff(positions, n=2, axis=0), axis=-1) * float(fps) ** 2
-
 from sequencer.mocap.bodyframe import HEIGHT_RANGE_M
 
 __all__ = ["Measure", "measure_up", "measure_source", "measure_result", "refusal", "FROZEN_M", "BONE_WARN",
