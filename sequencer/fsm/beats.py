@@ -163,10 +163,11 @@ def _speed_for(graph: Graph, grid: BeatGrid, plan: Plan, req, original, target, 
     return round(float(fit_frames(offs, st.fps, beats, start, start, fps, (lo, hi)).speed), 6)
 
 
-def sync_to_beats(score, library, reqs, run, plan: Plan) -> Plan:
+def sync_to_beats(score, library, reqs, run, plan: Plan, graph: Graph | None = None) -> Plan:
     """The plan with its ``on beat`` requests moved onto the beat (see the module
     docstring). ``reqs`` are the machine's requests (score order); ``run(reqs)`` resolves
-    them; ``plan`` is ``run(reqs)``'s result.
+    them; ``plan`` is ``run(reqs)``'s result; ``graph``: the one ``run`` routes on (its
+    route memo is shared; default: a new one for the score's skill and the plan's fps).
 
     Search: request by request in time order, every start frame of its window
     (``_window``), each with the rate ``fit_frames`` gives from there; the machine
@@ -180,7 +181,8 @@ def sync_to_beats(score, library, reqs, run, plan: Plan) -> Plan:
     if grid is None or not on:
         return plan
     table = load_accents(library)
-    graph = Graph(library, score.skill, plan.fps)
+    if graph is None:
+        graph = Graph(library, score.skill, plan.fps)
     originals = {r.index: r for r in reqs}
     explicit = {r.index for r in score.requests if r.on_beat}
     beat_frames = 60.0 / grid.tempo * plan.fps

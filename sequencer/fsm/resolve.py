@@ -45,7 +45,7 @@ def resolve(score: Score, library: MoveLibrary, *, react: bool = False) -> Plan:
     plan = run(reqs)
     if score.sync_beats or any(r.on_beat for r in score.requests):
         from sequencer.fsm.beats import grid_for, sync_to_beats
-        plan = sync_to_beats(score, library, reqs, run, plan)
+        plan = sync_to_beats(score, library, reqs, run, plan, graph)
         grid = grid_for(score)
         music = score.music_json() or {"path": None, "offset": 0.0, "tempo": grid.tempo,
                                        "tempo_auto": False, "sync_beats": score.sync_beats,
