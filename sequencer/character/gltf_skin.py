@@ -8,8 +8,15 @@ Layout:
   meshes (their node transform is ignored);
 - skin 0: joints 0..J-1, skeleton 0, inverseBindMatrices (the inverse of each joint's
   bind world matrix), the mesh's JOINTS_0 (u16) / WEIGHTS_0 (f32, four per vertex);
+- node J + 1 ("director", when a camera path is given): the director's camera, a
+  perspective camera (yfov, aspectRatio, znear, zfar of the path) at the scene root; its
+  node transform is the path's camera-to-world pose (glTF's camera looks down its -Z
+  axis with +Y up, the convention of sequencer.core.camera's poses, so the pose is the
+  node's transform as it is), frame 0's pose at rest, and the shots in its ``extras``
+  ({"shots": [[first frame, "close on head"], ...]});
 - one animation "choreography": root translation + every joint's rotation, LINEAR,
-  one key per timeline frame.
+  one key per timeline frame, and the camera node's translation + rotation on the same
+  keys (LINEAR as the .blend's camera: a cut is a jump between two frame keys).
 
 Time convention (the project's, as BVH and .blend): timeline frame k is keyed at
 t = k / fps seconds, so at the timeline's fps frame k lands on frame k, the first key at
@@ -31,7 +38,38 @@ from sequencer.core.errors import SequencerError
 from sequencer.core.files import atomic_write
 from sequencer.character.mesh import DEFAULT_CHARACTER_NPZ, load_character
 
-__all__ = ["export_skinned_glb", "export_user_glb", "read_skinned_glb"]
+__all__ = ["export_skinned_glb", "export_user_glb", "read_skinned_glb", "GltfCamera"]
+
+
+class GltfCamera:
+    """A camera path (sequencer.core.camera.CameraPath: camera-to-world poses looking down
+    -Z, +Y up, in the timeline's world) as a glTF camera node: ``translation`` (F, 3),
+    ``rotation_xyzw`` (F, 4) unit quaternions on one hemisphere from key to key (an
+    importer that interpolates them component-wise, as Blender's f-curves do, turns the
+    short way), the perspective ``yfov`` (radians), ``aspect``, ``znear``, ``zfar``."""
+
+    def __init__(self, path, aspect: float, name: str = "director"):
+        from sequencer.core import quat as Q
+        poses = np.asarray(path.poses, dtype=np.float64)
+        q = Q.hemisphere_continuous(Q.canonical(Q.from_matrix(poses[:, :3, :3])))
+        self.translation = poses[:, :3, 3].copy()
+        self.rotation_xyzw = Q.normalize(q)[:, [1, 2, 3, 0]]
+        self.yfov, self.aspect = float(path.yfov), float(aspect)
+        self.znear, self.zfar, self.name = float(path.znear), float(path.zfar), str(name)
+        starts = ([] if path.shot is None or not len(path.shot) else
+                  [0] + [int(k) for k in np.flatnonzero(np.diff(path.shot)) + 1])
+        self.shots = [[k, str(path.labels[int(path.shot[k])])] for k in starts]
+
+    def gltf_camera(self, G):
+        return G.Camera(name=self.name, type="perspective", perspective=G.Perspective(
+            yfov=self.yfov, aspectRatio=self.aspect, znear=self.znear, zfar=self.zfar))
+
+    def node(self, G, camera_index: int):
+        """The camera's node at frame 0's pose, the shots in its extras."""
+        return G.Node(name=self.name, camera=camera_index,
+                      translation=[float(x) for x in self.translation[0]],
+                      rotation=[float(x) for x in self.rotation_xyzw[0]],
+                      extras={"shots": self.shots} if self.shots else {})
 
 
 class _Buffer:
@@ -60,10 +98,11 @@ class _Buffer:
         return len(self.accessors) - 1
 
 
-def export_skinned_glb(tl, path, character=DEFAULT_CHARACTER_NPZ) -> Path:
+def export_skinned_glb(tl, path, character=DEFAULT_CHARACTER_NPZ, camera=None) -> Path:
     """Write ``tl`` with the skinned ``character`` (.npz path or CharacterMesh on the
     timeline's skeleton) to ``path`` atomically (a temporary name in the same folder,
-    renamed into place, mode 0644)."""
+    renamed into place, mode 0644). ``camera``: a ``GltfCamera`` (the director's camera
+    node and its keys) or None (no camera)."""
     mesh = load_character(character) if isinstance(character, (str, Path)) else character
     sk = tl.skeleton
     names = list(sk.names)
@@ -83,15 +122,16 @@ def export_skinned_glb(tl, path, character=DEFAULT_CHARACTER_NPZ) -> Path:
     rot = np.asarray(tl.rotations, np.float64)
     rot = rot / np.linalg.norm(rot, axis=-1, keepdims=True)
     return _write(path, mesh, remap, names, sk.parents, ibm, rest_t, None, None, rot,
-                  {0: np.asarray(tl.root_translation, np.float64)}, tl.fps)
+                  {0: np.asarray(tl.root_translation, np.float64)}, tl.fps, camera)
 
 
-def export_user_glb(tl, path, character, joint_map: dict, rig=None) -> Path:
+def export_user_glb(tl, path, character, joint_map: dict, rig=None, camera=None) -> Path:
     """Write ``tl`` retargeted onto a user character (import_gltf/import_fbx) as a .glb of
     the character's own rig: its joint names, bind pose and inverse bind matrices, one
     animation of its joints' local rotations (and its root joints' translations). With
     ``rig`` (its rig.Character) the planted feet and hands are held by the contact IK,
-    as in the render."""
+    as in the render. ``camera``: as export_skinned_glb's (the rig is posed in the
+    timeline's world, so the director's camera frames it as in the render)."""
     from scipy.spatial.transform import Rotation
     from sequencer.character.retarget import retarget_joint_matrices
     if tl.num_frames < 1:
@@ -128,13 +168,14 @@ def export_user_glb(tl, path, character, joint_map: dict, rig=None) -> Path:
     roots = {int(j): local(w)[:, j, :3, 3] for j in np.flatnonzero(parents < 0)}
     J = len(character.joint_names)
     return _write(path, character, np.arange(J), list(character.joint_names), parents, ibm,
-                  rest_t, rest_q, rest_s, anim_q, roots, tl.fps)
+                  rest_t, rest_q, rest_s, anim_q, roots, tl.fps, camera)
 
 
 def _write(path, mesh, remap, names, parents, ibm, rest_t, rest_q, rest_s, anim_q,
-           anim_t: dict, fps: int) -> Path:
+           anim_t: dict, fps: int, camera=None) -> Path:
     """The glb: joint nodes (rest TRS), the skinned mesh node, the skin, one animation of
-    rotations anim_q (F, J, 4 w,x,y,z) for every joint and translations anim_t {joint: (F, 3)}."""
+    rotations anim_q (F, J, 4 w,x,y,z) for every joint and translations anim_t {joint: (F, 3)};
+    with ``camera`` (GltfCamera) its node and keys."""
     import pygltflib as G
     F, J = anim_q.shape[0], len(names)
     buf = _Buffer(G)
@@ -177,6 +218,18 @@ def _write(path, mesh, remap, names, parents, ibm, rest_t, rest_q, rest_s, anim_
         channel(j, "translation", tr)
     for j in range(J):
         channel(j, "rotation", anim_q[:, j][:, [1, 2, 3, 0]])           # glTF: x, y, z, w
+    cameras = []
+    if camera is not None:
+        if len(camera.translation) != F:
+            raise SequencerError(f"the camera path has {len(camera.translation)} frames, "
+                                 f"the timeline {F}")
+        cameras.append(camera.gltf_camera(G))
+        nodes.append(camera.node(G, 0))
+        samplers.append(G.AnimationSampler(input=t_acc, interpolation="LINEAR", output=buf.add(
+            camera.translation.astype(np.float32), G.FLOAT, G.VEC3, minmax=True)))
+        channels.append(G.AnimationChannel(sampler=len(samplers) - 1,
+                                           target=G.AnimationChannelTarget(node=J + 1, path="translation")))
+        channel(J + 1, "rotation", camera.rotation_xyzw)
     extras = {"fps": fps if isinstance(fps, int) else float(fps), "frame_start": 0, "frame_end": F - 1,
               "time_convention": "timeline frame k is keyed at t = k / fps"}
     material = G.Material(name="dancer", pbrMetallicRoughness=G.PbrMetallicRoughness(
@@ -185,7 +238,8 @@ def _write(path, mesh, remap, names, parents, ibm, rest_t, rest_q, rest_s, anim_
     roots = [j for j in range(J) if parents[j] < 0]
     gltf = G.GLTF2(
         asset=G.Asset(generator="sequencer", version="2.0", extras=dict(extras)),
-        scene=0, scenes=[G.Scene(name="sequencer", nodes=roots + [J], extras=dict(extras))],
+        scene=0, scenes=[G.Scene(name="sequencer", nodes=roots + [J] + ([J + 1] if cameras else []),
+                                 extras=dict(extras))], cameras=cameras,
         nodes=nodes, meshes=[G.Mesh(name="dancer", primitives=[
             G.Primitive(attributes=attrs, indices=idx, material=0)])],
         skins=[G.Skin(name="dancer", joints=list(range(J)), skeleton=roots[0],

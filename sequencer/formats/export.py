@@ -9,6 +9,13 @@ of it. The character is the render's (assets/character/default.npz), or a user's
 (``--character``: its own joints, bind pose and weights, the timeline retargeted onto
 it). ``markers=True`` exports the skeleton alone, a small marker mesh on each joint.
 
+The glTF also carries the director's camera (``camera=True``, the default): a perspective
+camera node "director" keyed on every frame in the same animation, the track the render
+and the .blend use (``director_camera``: the plan's shots through
+sequencer.core.shot_track, the follow camera for a plan without shots, as
+sequencer.render.camera_track.camera_for("score") picks), framed at the render's default
+aspect (16:9) with its lens (yfov 38 degrees). Its conventions: docs/exports.md.
+
 Frames: timeline frame k is at t = k / fps in the glTF, line k of the BVH's MOTION, and
 Blender frame k of a .blend (docs/exports.md). Written with pygltflib (a well-kept glTF
 library) rather than by hand.
@@ -22,7 +29,25 @@ import numpy as np
 from sequencer.core.errors import AssetError
 from sequencer.core.files import atomic_write
 
-__all__ = ["export_glb", "export_bvh", "read_glb_positions"]
+__all__ = ["export_glb", "export_bvh", "read_glb_positions", "director_camera"]
+
+EXPORT_ASPECT = 16 / 9
+"""The aspect the exported camera frames at: the render's default (1280x720), as the
+.blend export's camera."""
+
+
+def director_camera(tl, aspect: float = EXPORT_ASPECT):
+    """The director's camera over ``tl`` (core.camera.CameraPath): the plan's shots
+    (core.shot_track.shot_track) or, for a plan without shots (an old timeline), the
+    follow camera, the choice render.camera_track.camera_for("score") makes (formats
+    sits below render, so it asks core for the same track)."""
+    from sequencer.core.camera import camera_path
+    from sequencer.core.shot_track import shot_track
+    pos = np.asarray(tl.positions, dtype=np.float64)
+    shots = getattr(tl.plan, "shots", ())
+    if not shots:
+        return camera_path("follow", pos, tl.fps, aspect)
+    return shot_track(shots, pos, tl.skeleton.radius, float(tl.fps), aspect, tl.skeleton.names)
 
 
 def export_bvh(tl, path, character=None) -> None:
@@ -44,18 +69,20 @@ def _marker_mesh(size: float = 0.025):
     return v, f.reshape(-1)
 
 
-def export_glb(tl, path, character=None, markers: bool = False) -> None:
+def export_glb(tl, path, character=None, markers: bool = False, camera: bool = True) -> None:
     """Write the timeline as a binary glTF 2.0 file, atomically. ``character``: a
     ``sequencer.character.rig.Character`` (None: the default skinned dancer); markers:
-    the skeleton alone, a marker mesh per joint."""
+    the skeleton alone, a marker mesh per joint; camera: the director's camera node
+    "director" and its keys (not with markers)."""
     if not markers:
-        from sequencer.character.gltf_skin import export_skinned_glb, export_user_glb
+        from sequencer.character.gltf_skin import GltfCamera, export_skinned_glb, export_user_glb
         from sequencer.character.rig import default_character
         ch = character or default_character()
+        cam = GltfCamera(director_camera(tl), EXPORT_ASPECT) if camera and tl.num_frames else None
         if ch.is_user_rig:
-            export_user_glb(tl, path, ch.mesh, ch.joint_map, rig=ch)
+            export_user_glb(tl, path, ch.mesh, ch.joint_map, rig=ch, camera=cam)
         else:
-            export_skinned_glb(tl, path, ch.mesh)
+            export_skinned_glb(tl, path, ch.mesh, camera=cam)
         return
     _export_markers(tl, path)
 
