@@ -149,6 +149,11 @@ def test_the_dancer_is_unchanged_by_the_camera(shot_timeline, tmp_path):
     np.testing.assert_allclose(pos[[0, 45, 89]], shot_timeline.positions[[0, 45, 89]], atol=1e-3)
 
 
+def test_the_export_is_byte_identical_run_to_run(glb, shot_timeline, tmp_path):
+    export_glb(shot_timeline, tmp_path / "again.glb")
+    assert (tmp_path / "again.glb").read_bytes() == glb.read_bytes()
+
+
 def test_another_reader_sees_the_camera(glb):
     import trimesh
     scene = trimesh.load(str(glb), force="scene")
