@@ -205,13 +205,10 @@ def _umask() -> int:
     return m
 
 
-@pytest.mark.bpy
-def test_blenders_importer_makes_the_camera_with_the_renderers_pose(glb, shot_timeline):
-    """The strongest reading: Blender's glTF importer turns the node into a camera object
-    whose world matrix on frames 0, 29, 30, 67 and 89 is the renderer's pose (in Blender's
-    Z-up axes) and whose lens is the render's."""
-    pytest.importorskip("bpy")
-    frames = [0, 29, 30, 67, 89]
+def blender_camera(glb, frames, fps=30) -> dict:
+    """Import ``glb`` with Blender's glTF importer (bpy in a subprocess): its cameras'
+    names, the number of actions and armatures, the first camera's lens and clip range
+    and its world matrix on ``frames`` (Blender's Z-up)."""
     script = textwrap.dedent("""
         import sys, json, bpy
         path, fps, frames = sys.argv[-3], int(sys.argv[-2]), json.loads(sys.argv[-1])
@@ -229,14 +226,40 @@ def test_blenders_importer_makes_the_camera_with_the_renderers_pose(glb, shot_ti
             out["m"].append([list(r) for r in cams[0].matrix_world])
         print("RESULT " + json.dumps(out))
     """)
-    r = subprocess.run([sys.executable, "-c", script, "--", str(glb), "30", json.dumps(frames)],
+    r = subprocess.run([sys.executable, "-c", script, "--", str(glb), str(fps), json.dumps(frames)],
                        capture_output=True, text=True, timeout=180, cwd=ROOT)
     line = [x for x in r.stdout.splitlines() if x.startswith("RESULT ")]
     assert line, r.stdout[-2000:] + r.stderr[-2000:]
-    got = json.loads(line[0][7:])
+    return json.loads(line[0][7:])
+
+
+@pytest.mark.bpy
+def test_blenders_importer_makes_the_camera_with_the_renderers_pose(glb, shot_timeline):
+    """The strongest reading: Blender's glTF importer turns the node into a camera object
+    whose world matrix on frames 0, 29, 30, 67 and 89 is the renderer's pose (in Blender's
+    Z-up axes) and whose lens is the render's."""
+    pytest.importorskip("bpy")
+    frames = [0, 29, 30, 67, 89]
+    got = blender_camera(glb, frames)
     assert got["cameras"] == ["director"] and got["armatures"] == 1 and got["actions"] == 1
     cam = render_camera(shot_timeline)
     assert got["angle_y"] == pytest.approx(cam.yfov, abs=1e-5)
     assert got["clip"] == pytest.approx([cam.znear, cam.zfar], rel=1e-5)
     want = np.einsum("ij,fjk->fik", AXIS4, cam.poses[frames])
+    np.testing.assert_allclose(np.asarray(got["m"]), want, atol=1e-4)
+
+
+@pytest.mark.bpy
+def test_blender_imports_the_user_characters_camera_with_the_renderers_pose(tmp_path):
+    pytest.importorskip("bpy")
+    from sequencer.character.rig import load_user_character
+    from sequencer.core.skeleton import load_skeleton
+    from test_character_third_party import DATA, squat_timeline
+    ch = load_user_character(DATA / "male_base_mesh.glb", DATA / "male_base_mesh.map.toml",
+                             load_skeleton())
+    tl = squat_timeline(12)
+    export_glb(tl, tmp_path / "man.glb", ch)
+    got = blender_camera(tmp_path / "man.glb", [0, 11])
+    assert got["cameras"] == ["director"] and got["armatures"] == 1
+    want = np.einsum("ij,fjk->fik", AXIS4, render_camera(tl).poses[[0, 11]])
     np.testing.assert_allclose(np.asarray(got["m"]), want, atol=1e-4)
