@@ -14,7 +14,7 @@ from sequencer.cli.options import INPUT_FILE, library_option, out_option, react_
 @react_option()
 @library_option()
 def plot(score: Path, out: Path | None, react: bool, library_dirs) -> None:
-    """Draw the plan of SCORE: move and bridge lanes, limits, fatigue, request timing."""
+    """Draw the plan of SCORE: move, bridge and camera-shot lanes, limits, fatigue, request timing."""
     from sequencer.pipeline import library_for, plan_for, score_for
     from sequencer.render.plot import plot_plan
 

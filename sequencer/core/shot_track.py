@@ -37,9 +37,9 @@ import numpy as np
 
 from sequencer.core.errors import RenderError
 from sequencer.core.shots import Shot
-from sequencer.core.camera import CameraPath, fit_distance, gaussian_smooth, running_max
+from sequencer.core.camera import CameraPath, camera_path, fit_distance, gaussian_smooth, running_max
 
-__all__ = ["ShotStyle", "STYLES", "shot_track", "contact_points", "PAD_M", "FIT_MARGIN",
+__all__ = ["ShotStyle", "STYLES", "shot_track", "director_track", "contact_points", "PAD_M", "FIT_MARGIN",
            "YFOV", "TRACK_ASPECT"]
 
 YFOV = np.radians(38.0)
@@ -212,3 +212,15 @@ def shot_track(shots, positions: np.ndarray, radius: np.ndarray, fps: float, asp
     return CameraPath(poses=poses, yfov=float(yfov), znear=0.05, zfar=zfar, target=look,
                       shot=index, labels=tuple(s.label for s in shots))
 
+
+def director_track(timeline, aspect: float) -> CameraPath:
+    """The director's camera over a Timeline: its plan's shots (``shot_track``), or for a
+    plan without shots (an old timeline's) the follow camera, as before shots existed.
+    The one choice the render's ``--camera score`` (render.camera_track.camera_for) and
+    the .glb export's camera (formats.export.director_camera) both make."""
+    pos = np.asarray(timeline.positions, dtype=np.float64)
+    shots = getattr(timeline.plan, "shots", ())
+    if not shots:
+        return camera_path("follow", pos, timeline.fps, aspect)
+    return shot_track(shots, pos, timeline.skeleton.radius, float(timeline.fps), aspect,
+                      timeline.skeleton.names)

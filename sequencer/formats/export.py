@@ -39,15 +39,10 @@ EXPORT_ASPECT = 16 / 9
 def director_camera(tl, aspect: float = EXPORT_ASPECT):
     """The director's camera over ``tl`` (core.camera.CameraPath): the plan's shots
     (core.shot_track.shot_track) or, for a plan without shots (an old timeline), the
-    follow camera, the choice render.camera_track.camera_for("score") makes (formats
-    sits below render, so it asks core for the same track)."""
-    from sequencer.core.camera import camera_path
-    from sequencer.core.shot_track import shot_track
-    pos = np.asarray(tl.positions, dtype=np.float64)
-    shots = getattr(tl.plan, "shots", ())
-    if not shots:
-        return camera_path("follow", pos, tl.fps, aspect)
-    return shot_track(shots, pos, tl.skeleton.radius, float(tl.fps), aspect, tl.skeleton.names)
+    follow camera: core.shot_track.director_track, the track render.camera_track.camera_for
+    ("score") renders through."""
+    from sequencer.core.shot_track import director_track
+    return director_track(tl, aspect)
 
 
 def export_bvh(tl, path, character=None) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 
 from sequencer.core.camera import RENDER_CAMERAS, CameraPath, camera_path
 from sequencer.core.shot_track import (FIT_MARGIN, PAD_M, STYLES, YFOV, ShotStyle,
-                                       contact_points, shot_track)
+                                       contact_points, director_track, shot_track)
 
 __all__ = ["ShotStyle", "STYLES", "shot_track", "camera_for", "timeline_framing",
            "contact_points", "PAD_M", "FIT_MARGIN", "YFOV", "CameraPath"]
@@ -25,12 +25,9 @@ def camera_for(kind: str, timeline, aspect: float) -> CameraPath:
     before shots existed), else one of camera_path's kinds over the whole timeline."""
     if kind not in RENDER_CAMERAS:
         raise ValueError(f"unknown camera {kind!r} (choose from {', '.join(RENDER_CAMERAS)})")
-    pos = np.asarray(timeline.positions, dtype=np.float64)
-    shots = getattr(timeline.plan, "shots", ())
-    if kind != "score" or not shots:
-        return camera_path("follow" if kind == "score" else kind, pos, timeline.fps, aspect)
-    return shot_track(shots, pos, timeline.skeleton.radius, float(timeline.fps), aspect,
-                      timeline.skeleton.names)
+    if kind == "score":
+        return director_track(timeline, aspect)
+    return camera_path(kind, np.asarray(timeline.positions, dtype=np.float64), timeline.fps, aspect)
 
 
 def timeline_framing(timeline, camera: str = "score", aspect: float = 16 / 9):
