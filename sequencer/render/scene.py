@@ -42,7 +42,9 @@ from pathlib import Path
 import numpy as np
 
 from sequencer.core.errors import AssetError, RenderError
-from sequencer.render.scene_spec import STAGE, StageSpec, hex_to_srgb, srgb_to_linear
+from sequencer.render.scene_spec import (STAGE, StageSpec, floor_fade, hex_to_srgb, mat_corner_radius,
+                                         srgb_to_linear)
+from sequencer.render.stage_mesh import floor_mesh  # noqa: F401 (re-exported: blender.py)
 
 __all__ = ["open_gl", "DancerScene", "EGL_PACKAGES", "background_gradient", "composite_over"]
 
@@ -95,14 +97,16 @@ def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
     rgb + round(bg * (255 - a) / 255), clipped.
 
     Two exact ways, the same bytes (a test compares both with the plain formula):
-    * every pixel either empty (all four bytes 0) or opaque (alpha 255), as a render
-      without MSAA (the video default) gives: the formula is then a choice per pixel, made
-      on whole 4-byte words (``_select_over``);
-    * otherwise, only the rows with some transparency are blended (the mat covers the
-      lower rows), one channel at a time on (rows, W) planes: numpy's loops over a
-      trailing axis of 3 (or a broadcast alpha of 1) are several times slower.
+    * by whole 4-byte words (``_select_over``): where a pixel is empty (all four bytes 0)
+      or opaque (alpha 255) the formula is a choice, the background or the pixel; only
+      the rows that hold other pixels (the floor's fade toward the horizon, MSAA edges)
+      are blended;
+    * otherwise (a background that does not fit in bytes, odd strides), the rows with
+      some transparency are blended.
+    Blending is one channel at a time on (rows, W) planes: numpy's loops over a trailing
+    axis of 3 (or a broadcast alpha of 1) are several times slower.
     CPU time a 1280x720 frame here: 24 ms as one broadcast expression, 8.5 ms by planes,
-    4.8 ms by words."""
+    4.8 ms by words (every pixel empty or opaque), ~6 ms by words with the fade's rows."""
     fast = _select_over(rgba, bg)
     if fast is not None:
         return fast
@@ -116,16 +120,24 @@ def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
     r0, r1 = int(rows[0]), int(rows[-1]) + 1
     out[:r0] = rgba[:r0, :, :3]
     out[r1:] = rgba[r1:, :, :3]
-    inv = 255 - alpha[r0:r1].astype(np.uint16)
+    _blend_rows(rgba, bg, slice(r0, r1), out)
+    return out
+
+
+def _blend_rows(rgba: np.ndarray, bg: np.ndarray, rows, out: np.ndarray) -> None:
+    """out[rows] = the formula on rgba[rows] over bg[rows] (rows: a slice or indices)."""
+    inv = 255 - rgba[rows, :, 3].astype(np.uint16)
+    src, back = rgba[rows], bg[rows]
     t = np.empty_like(inv)
+    res = np.empty(inv.shape + (3,), np.uint8)
     for c in range(3):
-        np.multiply(inv, bg[r0:r1, :, c], out=t)
+        np.multiply(inv, back[..., c], out=t)
         t += 127
         t //= 255
-        t += rgba[r0:r1, :, c]
+        t += src[..., c]
         np.minimum(t, 255, out=t)
-        out[r0:r1, :, c] = t
-    return out
+        res[..., c] = t
+    out[rows] = res
 
 
 _BG_WORDS: dict = {}
@@ -149,9 +161,10 @@ def _bg_words(bg: np.ndarray) -> np.ndarray | None:
 
 
 def _select_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray | None:
-    """composite_over when every pixel is empty (0, 0, 0, 0) or opaque (alpha 255): the
-    background where empty, the pixel where opaque (the formula's values there). None
-    when the frame has other pixels (MSAA edges) or the shapes do not suit."""
+    """composite_over by words: the background where a pixel is empty (0, 0, 0, 0), the
+    pixel where it is opaque (alpha 255), the formula's values there; the rows that hold
+    any other pixel (partly covered: the floor's fade, MSAA edges) are then blended
+    (``_blend_rows``). None when the shapes or the background do not suit."""
     from PIL import Image
     if sys.byteorder != "little" or rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4 \
             or rgba.strides[-1] != 1 or rgba.strides[-2] != 4 or bg.shape[:2] != rgba.shape[:2]:
@@ -161,50 +174,17 @@ def _select_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray | None:
         return None
     h, w = rgba.shape[:2]
     words = rgba.view(np.uint32)[..., 0]
-    a = words >> 24
-    empty = a == 0
-    n_empty = np.count_nonzero(empty)
-    if n_empty != np.count_nonzero(words == 0) or n_empty + np.count_nonzero(a == 255) != a.size:
-        return None
-    sel = np.where(empty, words_bg, words)
+    # neither empty (word 0) nor opaque (word >= 0xff000000): word - 1 (wrapping) is
+    # below 0xfeffffff just for those
+    part = np.subtract(words, np.uint32(1)) < np.uint32(0xFEFFFFFF)
+    rows = np.flatnonzero(part.any(axis=1))
+    sel = np.where(words == 0, words_bg, words)
     # dropping the fourth byte of each word: Pillow's unpacker does it in one pass
-    return np.array(Image.frombuffer("RGBA", (w, h), sel, "raw", "RGBA", 0, 1).convert("RGB"))
-
-
-def floor_mesh(cx: float, cz: float, half: float, spec: StageSpec):
-    """The mat as one vertex-coloured trimesh: a slab with its top at y = 0, grid lines,
-    a border. Colours are stored linear (glTF/pyrender vertex colours are linear)."""
-    import trimesh
-
-    def colour(h):
-        lin = srgb_to_linear(hex_to_srgb(h))
-        return np.append(np.round(lin * 255), 255).astype(np.uint8)
-
-    pieces = []
-
-    def box(x0, x1, z0, z1, y0, y1, col):
-        m = trimesh.creation.box(extents=[x1 - x0, y1 - y0, z1 - z0])
-        m.apply_translation([(x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2])
-        m.visual = trimesh.visual.ColorVisuals(m, vertex_colors=np.tile(colour(col), (8, 1)))
-        pieces.append(m)
-
-    b = spec.border_m
-    box(cx - half - b, cx + half + b, cz - half - b, cz + half + b, -spec.thickness_m, -0.0005,
-        spec.edge_colour)
-    box(cx - half, cx + half, cz - half, cz + half, -spec.thickness_m, 0.0, spec.mat_colour)
-    step = spec.grid_step_m
-    n = int(round(half / step))
-    lift = 0.0012
-    for i in range(-n, n + 1):
-        major = (i % spec.major_every) == 0
-        w = (spec.major_line_width_m if major else spec.line_width_m) / 2
-        col = spec.major_line_colour if major else spec.line_colour
-        x = cx + i * step
-        z = cz + i * step
-        box(x - w, x + w, cz - half, cz + half, 0.0, lift, col)
-        box(cx - half, cx + half, z - w, z + w, 0.0, lift * 1.5, col)
-    floor = trimesh.util.concatenate(pieces)
-    return floor
+    out = np.array(Image.frombuffer("RGBA", (w, h), sel, "raw", "RGBA", 0, 1).convert("RGB"))
+    if rows.size:
+        r0, r1 = int(rows[0]), int(rows[-1]) + 1
+        _blend_rows(rgba, bg, slice(r0, r1) if r1 - r0 == rows.size else rows, out)
+    return out
 
 
 _PATCHED: dict = {}
@@ -369,12 +349,15 @@ class DancerScene:
         self.dancer_node = self.body.node
 
     def _add_stage(self, pr, stage, spec: StageSpec) -> None:
-        """The mat (scene.floor_mesh) as one node, its faces sorted highest first."""
+        """The stage (stage_mesh.floor_mesh: the mat on its floor) as one node, its faces
+        sorted highest first; the shader fades the floor out (``floor_fade``)."""
         import trimesh
         cx, cz, half = stage
         self.stage_centre = np.array([cx, 1.0, cz])
+        self.floor_fade = (float(cx), float(cz)) + floor_fade(half, spec)
+        self.floor_beyond = mat_corner_radius(half, spec)
         floor = floor_mesh(cx, cz, half, spec)
-        # highest faces first (grid lines, then the mat, then its border): with the depth
+        # highest faces first (grid lines, the mat, its border, the floor): with the depth
         # test each pixel of the mat is then shaded once, not once per layer (the floor is
         # most of llvmpipe's work; the faces that overlap are never at equal depth)
         order = np.argsort(-floor.triangles_center[:, 1], kind="stable")
@@ -420,6 +403,11 @@ class DancerScene:
             "SCENE_POINT_LIGHTS": sum(1 for l in spec.lights if l.kind == "point")}
         if self.float_colour:
             programs.light_counts["LINEAR_OUTPUT"] = 1
+        # the floor's fade (centre x, z; start and end radii): a compile-time constant, so
+        # the program is this stage's own (pyrender substitutes the name in the source)
+        programs.light_counts["FLOOR_FADE"] = "vec4({:.6f}, {:.6f}, {:.6f}, {:.6f})".format(
+            *self.floor_fade)
+        programs.light_counts["FLOOR_BEYOND"] = f"{self.floor_beyond:.6f}"   # only floor beyond
         inner._program_cache = programs
         self._want_depth = False
         inner._read_main_framebuffer = self._read_framebuffer

@@ -76,17 +76,9 @@ float shadow_calc(mat4 light_matrix, sampler2D shadow_map, float nl)
 }
 #endif
 
-void main()
+// the surface's light (linear): Lambert + highlight per light, shadows, ambient
+vec3 lit(vec4 base, float rough)
 {
-    vec4 base = vec4(1.0);
-    float rough = 0.6;
-#ifdef USE_METALLIC_MATERIAL
-    base = material.base_color_factor;
-    rough = material.roughness_factor;
-#endif
-#ifdef COLOR_0_LOC
-    base *= color_multiplier;
-#endif
 #ifdef NORMAL_LOC
     vec3 n = normalize(frag_normal);
 #else
@@ -126,9 +118,52 @@ void main()
 #ifdef USE_METALLIC_MATERIAL
     color += material.emissive_factor;
 #endif
+    return color;
+}
+
+#ifdef FLOOR_FADE
+// the floor beyond the mat (FLOOR_BEYOND: the radius of the mat's corners): flat (+Y),
+// matte, and out of reach of the dancer's shadow, so lit() there reduces to this; a
+// third of the cost per pixel, and the far floor is much of the frame in a wide shot
+vec3 lit_far_floor(vec3 base)
+{
+    vec3 color = vec3(0.0);
+    for (int i = 0; i < SCENE_DIRECTIONAL_LIGHTS; i++)
+        color += max(-directional_lights[i].direction.y, 0.0) * directional_lights[i].intensity
+                 * directional_lights[i].color * (base / PI);
+    return color + base * ambient_light * 1.6;
+}
+#endif
+
+void main()
+{
+    vec4 base = vec4(1.0);
+    float rough = 0.6;
+#ifdef USE_METALLIC_MATERIAL
+    base = material.base_color_factor;
+    rough = material.roughness_factor;
+#endif
+#ifdef COLOR_0_LOC
+    base *= color_multiplier;
+#endif
+    vec3 color;
+    float alpha = base.a;
+#ifdef FLOOR_FADE
+    // the floor melts into the backdrop: coverage falls from 1 to 0 between two radii
+    // about the stage centre (FLOOR_FADE = vec4(centre x, centre z, start, end), from
+    // scene_spec.floor_fade; the mat and the dancer lie inside the start). The output is
+    // premultiplied, as the read-back and composite_over take it.
+    vec4 fade = FLOOR_FADE;
+    float dist = length(frag_position.xz - fade.xy);
+    alpha *= 1.0 - smoothstep(fade.z, fade.w, dist);
+    if (dist > FLOOR_BEYOND)
+        color = lit_far_floor(base.rgb);
+    else
+#endif
+    color = lit(base, rough);
 #ifdef LINEAR_OUTPUT
     // a float render target (EXR): scene-linear, unclamped (sequencer.render.scene)
-    frag_color = vec4(max(color, vec3(0.0)), base.a);
+    frag_color = vec4(max(color, vec3(0.0)) * alpha, alpha);
 #else
     // encode with the sRGB curve (IEC 61966-2-1) for the 8-bit target (MP4, PNG), by
     // Taylor's three-square-root fit (within 0.25/255 of the exact curve; no pow)
@@ -137,6 +172,6 @@ void main()
     vec3 s2 = sqrt(s1);
     vec3 s3 = sqrt(s2);
     vec3 hi = 0.662002687 * s1 + 0.684122060 * s2 - 0.323583601 * s3 - 0.0225411470 * color;
-    frag_color = vec4(mix(color * 12.92, hi, step(vec3(0.0031308), color)), base.a);
+    frag_color = vec4(mix(color * 12.92, hi, step(vec3(0.0031308), color)) * alpha, alpha);
 #endif
 }
