@@ -24,8 +24,13 @@ reach ~10 fps on two llvmpipe cores (pyrender 0.1.45 as shipped: ~1 fps):
    costing ~0.7 ms of PyOpenGL Python. The ID pass (``render_ids``) draws the same faces
    split per body part, one node each, updated only when it runs.
 8. Uniform locations are cached per program (pyrender asks GL for each on every set).
-9. The floor's faces are drawn highest first (grid lines, mat, border), so the depth
-   test shades each floor pixel once; the floor is most of llvmpipe's work.
+9. The stage's faces are drawn highest first (grid lines, mat, border, floor), so the
+   depth test shades each pixel of it once; the stage is most of llvmpipe's work. The
+   floor around the mat (``stage_mesh``) is a ring, not drawn under the mat, and fades
+   out in the shader (``FLOOR_FADE``, ``HORIZON_HAZE``): the frame is premultiplied,
+   partly covered toward the horizon, where ``composite_over`` blends the backdrop in.
+   It costs ~15 % more render time a 1280x720 frame than the mat alone did (it covers
+   ~70 % of a follow shot's pixels where the mat covered ~56 %).
 10. Without MSAA the frame is read straight from the render target (no resolve blit),
     into a fresh array (PyOpenGL's default path copies the pixels once more).
 
@@ -42,8 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from sequencer.core.errors import AssetError, RenderError
-from sequencer.render.scene_spec import (STAGE, StageSpec, floor_fade, hex_to_srgb, mat_corner_radius,
-                                         srgb_to_linear)
+from sequencer.render.scene_spec import STAGE, StageSpec, floor_fade, hex_to_srgb, srgb_to_linear
 from sequencer.render.stage_mesh import floor_mesh  # noqa: F401 (re-exported: blender.py)
 
 __all__ = ["open_gl", "DancerScene", "EGL_PACKAGES", "background_gradient", "composite_over"]
@@ -355,7 +359,6 @@ class DancerScene:
         cx, cz, half = stage
         self.stage_centre = np.array([cx, 1.0, cz])
         self.floor_fade = (float(cx), float(cz)) + floor_fade(half, spec)
-        self.floor_beyond = mat_corner_radius(half, spec)
         floor = floor_mesh(cx, cz, half, spec)
         # highest faces first (grid lines, the mat, its border, the floor): with the depth
         # test each pixel of the mat is then shaded once, not once per layer (the floor is
@@ -407,7 +410,7 @@ class DancerScene:
         # the program is this stage's own (pyrender substitutes the name in the source)
         programs.light_counts["FLOOR_FADE"] = "vec4({:.6f}, {:.6f}, {:.6f}, {:.6f})".format(
             *self.floor_fade)
-        programs.light_counts["FLOOR_BEYOND"] = f"{self.floor_beyond:.6f}"   # only floor beyond
+        programs.light_counts["HORIZON_HAZE"] = f"{np.sin(np.radians(spec.horizon_haze_deg)):.6f}"
         inner._program_cache = programs
         self._want_depth = False
         inner._read_main_framebuffer = self._read_framebuffer

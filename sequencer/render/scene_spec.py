@@ -91,7 +91,10 @@ class StageSpec:
     The floor (``floor_colour``) is a disc under the mat, as far as the fade reaches: its
     coverage (alpha) is 1 out to ``fade_start_m`` beyond the mat's corners and falls
     (smoothstep of the distance from the stage centre) to 0 at ``fade_end_m`` beyond
-    them (``floor_fade``). Behind everything is the backdrop, a vertical gradient from
+    them (``floor_fade``), and it is also hazed out toward the horizon: the stage's
+    coverage falls to 0 as the view's angle below the horizon goes from
+    ``horizon_haze_deg`` to 0 (so a low camera, which sees the whole fade in a few rows,
+    still gets a soft horizon). Behind everything is the backdrop, a vertical gradient from
     ``bg_top`` to ``bg_bottom`` (sRGB hex), composited under the frame, so the floor
     melts into it and the only line left is a soft horizon (a studio's cyclorama); no
     camera sees an edge of the mat against the void.
@@ -113,6 +116,7 @@ class StageSpec:
     floor_colour: str = "#555a66"
     fade_start_m: float = 1.5
     fade_end_m: float = 22.0
+    horizon_haze_deg: float = 2.0
     bg_top: str = "#1b2130"
     bg_bottom: str = "#4a5366"
     ambient: str = "#3a3f4a"   # ambient light colour (sRGB), already scaled
@@ -128,7 +132,7 @@ class StageSpec:
             if not _is_hex(getattr(self, name)):
                 raise ValueError(f"StageSpec.{name}: {getattr(self, name)!r} is not '#rrggbb'")
         for name in ("grid_step_m", "line_width_m", "major_line_width_m", "thickness_m",
-                     "min_half_size_m", "fade_end_m"):
+                     "min_half_size_m", "fade_end_m", "horizon_haze_deg"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"StageSpec.{name}: {v!r} must be a number above 0")

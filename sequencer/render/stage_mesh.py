@@ -11,8 +11,8 @@ engines share one description of where the floor ends.
 
 The pieces, highest first (the pyrender scene sorts the faces that way, see its header):
 grid lines (y 0 .. 1.8 mm), the mat's top (y = 0) and sides, its border, and the floor
-(a disc of ``FLOOR_SIDES`` sides at y = -thickness_m, the mat's underside, out to the
-fade's end radius). Colours are stored linear (glTF/pyrender vertex colours are linear).
+(a ring at y = -thickness_m, the mat's underside, from the mat's outline out to a
+polygon of ``FLOOR_SIDES`` sides about the fade's end radius). Colours are stored linear (glTF/pyrender vertex colours are linear).
 """
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from sequencer.render.scene_spec import StageSpec, floor_fade, hex_to_srgb, srgb
 
 __all__ = ["floor_mesh", "FLOOR_SIDES"]
 
-FLOOR_SIDES = 96      # the floor disc's sides: its rim is where the fade has reached 0
+FLOOR_SIDES = 96      # the floor's rim, a multiple of 8 sides: the fade has reached 0 there
 
 
 def _colour(h: str) -> np.ndarray:
@@ -30,24 +30,33 @@ def _colour(h: str) -> np.ndarray:
     return np.append(np.round(lin * 255), 255).astype(np.uint8)
 
 
-def _disc(cx: float, cz: float, radius: float, y: float, col: str):
-    """A flat disc facing +Y (a triangle fan), circumscribed about ``radius`` so that the
-    fade (which ends at ``radius``) reaches 0 before the rim, even between its corners."""
+def _floor_ring(cx: float, cz: float, inner: float, radius: float, y: float, col: str):
+    """The floor around the mat: flat, facing +Y, from the square of half size ``inner``
+    (the mat's outline, border included) out to a polygon circumscribed about ``radius``
+    (so the fade, which ends at ``radius``, reaches 0 before the rim). Nothing is drawn
+    under the mat, where the floor would only be rasterised to fail the depth test.
+    Each rim vertex is joined to the point of the square in the same direction; the
+    sides' count is a multiple of 8, so the square's corners are among them and the
+    quads tile the ring exactly."""
     import trimesh
     n = FLOOR_SIDES
-    r = radius / np.cos(np.pi / n)
     t = -2.0 * np.pi * np.arange(n) / n           # clockwise in (x, z): +Y normals
-    rim = np.stack([cx + r * np.cos(t), np.full(n, y), cz + r * np.sin(t)], axis=1)
-    verts = np.vstack([[cx, y, cz], rim])
-    faces = np.stack([np.zeros(n, np.int64), 1 + np.arange(n), 1 + (np.arange(n) + 1) % n], axis=1)
-    m = trimesh.Trimesh(vertices=verts, faces=faces, process=False)
-    m.visual = trimesh.visual.ColorVisuals(m, vertex_colors=np.tile(_colour(col), (n + 1, 1)))
+    c, s = np.cos(t), np.sin(t)
+    r = radius / np.cos(np.pi / n)
+    sq = inner / np.maximum(np.abs(c), np.abs(s))
+    outer = np.stack([cx + r * c, np.full(n, y), cz + r * s], axis=1)
+    edge = np.stack([cx + sq * c, np.full(n, y), cz + sq * s], axis=1)
+    i = np.arange(n)
+    j = (i + 1) % n
+    faces = np.concatenate([np.stack([i, n + i, n + j], axis=1), np.stack([i, n + j, j], axis=1)])
+    m = trimesh.Trimesh(vertices=np.vstack([edge, outer]), faces=faces, process=False)
+    m.visual = trimesh.visual.ColorVisuals(m, vertex_colors=np.tile(_colour(col), (2 * n, 1)))
     return m
 
 
 def floor_mesh(cx: float, cz: float, half: float, spec: StageSpec):
     """The stage as one vertex-coloured trimesh: the mat (a slab with its top at y = 0,
-    grid lines, a border) lying on the floor disc (``scene_spec.floor_fade``'s end)."""
+    grid lines, a border) lying on the floor (a ring out to ``scene_spec.floor_fade``'s end)."""
     import trimesh
 
     pieces = []
@@ -73,5 +82,6 @@ def floor_mesh(cx: float, cz: float, half: float, spec: StageSpec):
         z = cz + i * step
         box(x - w, x + w, cz - half, cz + half, 0.0, lift, col)
         box(cx - half, cx + half, z - w, z + w, 0.0, lift * 1.5, col)
-    pieces.append(_disc(cx, cz, floor_fade(half, spec)[1], -spec.thickness_m, spec.floor_colour))
+    pieces.append(_floor_ring(cx, cz, half + b, floor_fade(half, spec)[1], -spec.thickness_m,
+                              spec.floor_colour))
     return trimesh.util.concatenate(pieces)

@@ -6,6 +6,8 @@
 // compile-time counts (SCENE_DIRECTIONAL_LIGHTS, SCENE_POINT_LIGHTS, defined by
 // sequencer.render.scene from the stage spec): llvmpipe then unrolls them, where loops
 // bounded by a uniform cost as much again as the shading itself.
+// The stage's floor fades out with distance and toward the horizon (FLOOR_FADE,
+// HORIZON_HAZE: see main), written premultiplied so the backdrop shows through.
 
 struct DirectionalLight {
     vec3 color;
@@ -121,20 +123,6 @@ vec3 lit(vec4 base, float rough)
     return color;
 }
 
-#ifdef FLOOR_FADE
-// the floor beyond the mat (FLOOR_BEYOND: the radius of the mat's corners): flat (+Y),
-// matte, and out of reach of the dancer's shadow, so lit() there reduces to this; a
-// third of the cost per pixel, and the far floor is much of the frame in a wide shot
-vec3 lit_far_floor(vec3 base)
-{
-    vec3 color = vec3(0.0);
-    for (int i = 0; i < SCENE_DIRECTIONAL_LIGHTS; i++)
-        color += max(-directional_lights[i].direction.y, 0.0) * directional_lights[i].intensity
-                 * directional_lights[i].color * (base / PI);
-    return color + base * ambient_light * 1.6;
-}
-#endif
-
 void main()
 {
     vec4 base = vec4(1.0);
@@ -146,21 +134,28 @@ void main()
 #ifdef COLOR_0_LOC
     base *= color_multiplier;
 #endif
-    vec3 color;
     float alpha = base.a;
 #ifdef FLOOR_FADE
     // the floor melts into the backdrop: coverage falls from 1 to 0 between two radii
     // about the stage centre (FLOOR_FADE = vec4(centre x, centre z, start, end), from
-    // scene_spec.floor_fade; the mat and the dancer lie inside the start). The output is
-    // premultiplied, as the read-back and composite_over take it.
+    // scene_spec.floor_fade; the mat and the dancer lie inside the start), smoothly in
+    // 1 / distance, which is how the view's angle below the horizon goes for a camera at
+    // a given height: the fade is spread evenly over the rows it covers, not all in its
+    // far tail. The output is premultiplied, as the read-back and composite_over take it.
     vec4 fade = FLOOR_FADE;
     float dist = length(frag_position.xz - fade.xy);
-    alpha *= 1.0 - smoothstep(fade.z, fade.w, dist);
-    if (dist > FLOOR_BEYOND)
-        color = lit_far_floor(base.rgb);
-    else
+    float t = clamp((fade.w / max(dist, 1e-4) - 1.0) / (fade.w / fade.z - 1.0), 0.0, 1.0);
+    alpha *= t * t * (3.0 - 2.0 * t);
+    // and a haze at the horizon: the stage's coverage also falls to 0 as the view's
+    // angle below the horizon does (its sine: HORIZON_HAZE at full), so a low camera,
+    // which sees the whole fade squeezed into a few rows, still gets a soft horizon
+    // (matte: the stage's material; the dancer is never hazed)
+    if (rough >= 0.75) {
+        vec3 to_eye = cam_pos - frag_position;
+        alpha *= smoothstep(0.0, HORIZON_HAZE, to_eye.y * inversesqrt(dot(to_eye, to_eye)));
+    }
 #endif
-    color = lit(base, rough);
+    vec3 color = lit(base, rough);
 #ifdef LINEAR_OUTPUT
     // a float render target (EXR): scene-linear, unclamped (sequencer.render.scene)
     frag_color = vec4(max(color, vec3(0.0)) * alpha, alpha);
