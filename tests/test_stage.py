@@ -193,3 +193,21 @@ def test_a_bad_stage_spec_is_refused_naming_the_field(field, value, words):
     from sequencer.render.scene_spec import StageSpec
     with pytest.raises(ValueError, match=words):
         StageSpec(**{field: value})
+
+
+@pytest.mark.bpy
+def test_blender_floor_fades_into_the_film_as_pyrender_does(tmp_path):
+    """Cycles: the stage material's fade (bpy_worker._fade_material) leaves no hard edge
+    in the empty stage's alpha: coverage climbs from 0 above the horizon to 1 on the mat
+    by small steps, where the old mat's edge against the empty film was a step of 1."""
+    pytest.importorskip("bpy")
+    OpenEXR = pytest.importorskip("OpenEXR")
+    from test_blender import render_bpy, small_timeline
+    paths = render_bpy(small_timeline(), tmp_path / "stage.exr", fmt="exr", size=(128, 72),
+                       frames=(3, 4), samples=8, denoise=False, progress=False,
+                       character=False).paths
+    with OpenEXR.File(str(paths[0]), separate_channels=True) as f:
+        a = np.array(f.parts[0].channels["ViewLayer.Combined.A"].pixels, dtype=np.float64)
+    assert a[0].max() == 0.0 and a[-1].min() > 0.999           # film above, mat below
+    step = np.abs(np.diff(a, axis=0)).max()
+    assert step < 0.4, f"the stage's coverage jumps by {step:.2f} between two rows"

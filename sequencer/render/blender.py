@@ -9,9 +9,10 @@ axis and rotation conversion). The parent
    uses: the camera path (``camera_track.camera_for``: the plan's shots), the skinned
    character (the same mesh, vertex colours and four weights a vertex as pyrender draws,
    ``sequencer.character.bpy_arrays``; the worker binds it to a real armature with
-   weighted vertex groups and dual-quaternion deformation), the stage mat
-   and its lights (``scene_spec.STAGE``, ``stage_bounds`` and the pyrender scene's
-   vertex-coloured floor mesh, ``scene.floor_mesh``, and light frames, ``scene.light_pose``),
+   weighted vertex groups and dual-quaternion deformation), the stage (the mat on
+   its floor) and its lights (``scene_spec.STAGE``, ``stage_bounds``, the vertex-coloured
+   stage mesh both engines draw, ``stage_mesh.floor_mesh``, the floor's fade,
+   ``scene_spec.floor_fade``, and light frames, ``scene.light_pose``),
    and the segment markers from the timeline's Plan;
 2. writes it to a temporary folder as ``job.json`` + ``job.npz`` and runs
    ``sys.executable bpy_worker.py job.json`` (with this package first on PYTHONPATH,
@@ -49,7 +50,8 @@ the pyrender path (a sun of strength E gives albedo/pi * E, as a pyrender direct
 light of intensity E; ambient = the world colour). ``eevee`` (BLENDER_EEVEE_NEXT): the
 same lights and materials, rasterised through EGL. ``workbench``: a fast preview through
 EGL with Blender's studio lighting and the vertex colours, so its shading does not match
-the other two (darker floor, no key-light shadow).
+the other two (darker floor, no key-light shadow), and it has no node materials, so its
+floor does not fade: it stays opaque out to its rim, ~20 m beyond the mat.
 
 Frame numbers: Blender frame k is timeline frame k (frame_start 0), at the score's fps.
 """
@@ -139,13 +141,22 @@ def _no_character() -> dict:
 
 def _stage(positions):
     """(centre_x, centre_z, half) of the mat and its mesh (verts, faces, linear colours)."""
-    from sequencer.render.scene import floor_mesh  # GL-free: the module imports pyrender lazily
     from sequencer.render.scene_spec import STAGE, stage_bounds
+    from sequencer.render.stage_mesh import floor_mesh
 
     cx, cz, half = stage_bounds(np.asarray(positions)[..., [0, 2]].reshape(-1, 2), STAGE)
     floor = floor_mesh(cx, cz, half, STAGE)
     vcol = np.asarray(floor.visual.vertex_colors, dtype=np.float64)[:, :3] / 255.0
     return (cx, cz, half), np.asarray(floor.vertices, float), np.asarray(floor.faces, np.int64), vcol
+
+
+def _stage_fade(cx: float, cz: float, half: float) -> dict:
+    """The floor's fade for the worker's stage material, as the pyrender shader has it:
+    start/end radii about the centre (scene_spec.floor_fade) and the horizon haze's sine."""
+    from sequencer.render.scene_spec import STAGE, floor_fade
+    start, end = floor_fade(half, STAGE)
+    return {"centre": [cx, 0.0, cz], "start": start, "end": end,
+            "haze": float(np.sin(np.radians(STAGE.horizon_haze_deg)))}
 
 
 def _markers(timeline) -> list[tuple[int, str]]:
@@ -215,6 +226,7 @@ def build_job(timeline, *, mode: str, size=(1280, 720), camera: str = "score",
         "yfov": float(cam.yfov), "znear": float(cam.znear), "zfar": float(cam.zfar),
         "lights": lights, "ambient_rgb": lin(STAGE.ambient), "bg_top_rgb": lin(STAGE.bg_top),
         "bg_bottom_rgb": lin(STAGE.bg_bottom), "stage_centre": [cx, 0.0, cz], "stage_half": half,
+        "stage_fade": _stage_fade(cx, cz, half),
         "materials": mats, "character": bool(character),
         "markers": _markers(timeline) + _shot_markers(cam),
         "parent_pid": os.getpid(),

@@ -167,7 +167,7 @@ def build_scene(bpy, job: dict, data) -> dict:
     if job.get("character", True) and len(data["char_verts"]):
         _character(bpy, scene, arm, job, data)
     if len(data["floor_verts"]):
-        _stage(bpy, scene, data)
+        _stage(bpy, scene, data, job)
     _lights(bpy, scene, job)
     _world(bpy, scene, job)
     _camera(bpy, scene, job, data, frames)
@@ -278,13 +278,79 @@ def _character(bpy, scene, arm, job: dict, data) -> None:
     mod.use_deform_preserve_volume = True      # dual quaternions, as the pyrender path
 
 
-def _stage(bpy, scene, data) -> None:
-    """The stage: mat, border, grid lines (vertex colours, as the pyrender path)."""
+def _stage(bpy, scene, data, job: dict) -> None:
+    """The stage: mat, border, grid lines and the floor around them (vertex colours, as
+    the pyrender path), with the floor's fade (``stage_fade``) in its material."""
     fme = new_mesh(bpy, "stage", data["floor_verts"], data["floor_faces"], smooth=False)
     colour_attribute(fme, data["floor_vcol"])
-    fme.materials.append(principled(bpy, "stage", roughness=0.85, use_vertex_colour=True))
+    mat = principled(bpy, "stage", roughness=0.85, use_vertex_colour=True)
+    if job.get("stage_fade"):
+        _fade_material(mat, job["stage_fade"])
+    fme.materials.append(mat)
     stage = bpy.data.objects.new("stage", fme)
     scene.collection.objects.link(stage)
+
+
+def _fade_material(mat, fade: dict) -> None:
+    """The pyrender shader's floor fade (shaders/lean_mesh.frag) as nodes (Cycles, EEVEE):
+    coverage = smoothstep in 1 / distance from the stage centre (1 at ``start`` metres,
+    0 at ``end``) times smoothstep(0, ``haze``, sine of the view's angle below the
+    horizon: the Z of Geometry's Incoming, toward the eye); the surface is mixed with a
+    Transparent BSDF by it, so the transparent film shows the backdrop through the far
+    floor, as pyrender's premultiplied alpha does. Workbench has no node materials: there
+    the floor stays opaque to its rim."""
+    nt = mat.node_tree
+    out = nt.nodes["Material Output"]
+    bsdf = nt.nodes["Principled BSDF"]
+    geo = nt.nodes.new("ShaderNodeNewGeometry")
+    rel = nt.nodes.new("ShaderNodeVectorMath")
+    rel.operation = "SUBTRACT"
+    cx, cy = to_blender(np.asarray(fade["centre"], dtype=np.float64))[:2]
+    rel.inputs[1].default_value = (float(cx), float(cy), 0.0)
+    flat = nt.nodes.new("ShaderNodeVectorMath")
+    flat.operation = "MULTIPLY"
+    flat.inputs[1].default_value = (1.0, 1.0, 0.0)
+    dist = nt.nodes.new("ShaderNodeVectorMath")
+    dist.operation = "LENGTH"
+    inv = nt.nodes.new("ShaderNodeMath")
+    inv.operation = "DIVIDE"
+    inv.inputs[0].default_value = 1.0
+    far = _smoothstep(nt, 1.0 / float(fade["end"]), 1.0 / float(fade["start"]))
+    nt.links.new(geo.outputs["Position"], rel.inputs[0])
+    nt.links.new(rel.outputs["Vector"], flat.inputs[0])
+    nt.links.new(flat.outputs["Vector"], dist.inputs[0])
+    nt.links.new(dist.outputs["Value"], inv.inputs[1])
+    nt.links.new(inv.outputs["Value"], far.inputs["Value"])
+    up = nt.nodes.new("ShaderNodeSeparateXYZ")
+    haze = _smoothstep(nt, 0.0, float(fade["haze"]))
+    nt.links.new(geo.outputs["Incoming"], up.inputs["Vector"])
+    nt.links.new(up.outputs["Z"], haze.inputs["Value"])
+    cover = nt.nodes.new("ShaderNodeMath")
+    cover.operation = "MULTIPLY"
+    nt.links.new(far.outputs["Result"], cover.inputs[0])
+    nt.links.new(haze.outputs["Result"], cover.inputs[1])
+    clear = nt.nodes.new("ShaderNodeBsdfTransparent")
+    mix = nt.nodes.new("ShaderNodeMixShader")
+    nt.links.new(cover.outputs["Value"], mix.inputs["Fac"])
+    nt.links.new(clear.outputs["BSDF"], mix.inputs[1])
+    nt.links.new(bsdf.outputs["BSDF"], mix.inputs[2])
+    nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
+    if hasattr(mat, "surface_render_method"):
+        mat.surface_render_method = "BLENDED"     # EEVEE: the alpha is blended, not dithered
+    elif hasattr(mat, "blend_method"):
+        mat.blend_method = "BLEND"
+
+
+def _smoothstep(nt, lo: float, hi: float):
+    """A Map Range node: smoothstep of its Value from lo to hi, clamped to 0..1."""
+    node = nt.nodes.new("ShaderNodeMapRange")
+    node.interpolation_type = "SMOOTHSTEP"
+    node.clamp = True
+    node.inputs["From Min"].default_value = lo
+    node.inputs["From Max"].default_value = hi
+    node.inputs["To Min"].default_value = 0.0
+    node.inputs["To Max"].default_value = 1.0
+    return node
 
 
 def _lights(bpy, scene, job: dict) -> None:
