@@ -29,8 +29,9 @@ reach ~10 fps on two llvmpipe cores (pyrender 0.1.45 as shipped: ~1 fps):
    floor around the mat (``stage_mesh``) is a ring, not drawn under the mat, and fades
    out in the shader (``FLOOR_FADE``, ``HORIZON_HAZE``): the frame is premultiplied,
    partly covered toward the horizon, where ``composite_over`` blends the backdrop in.
-   It costs ~15 % more render time a 1280x720 frame than the mat alone did (it covers
-   ~70 % of a follow shot's pixels where the mat covered ~56 %).
+   It costs ~4-5 ms (~11 %) more render time a 1280x720 frame than the mat alone did,
+   and ~1 ms more compositing: it covers ~71 % of a follow shot's pixels where the mat
+   covered ~56 % (same-process A/B, frames interleaved, on the 2-core machine).
 10. Without MSAA the frame is read straight from the render target (no resolve blit),
     into a fresh array (PyOpenGL's default path copies the pixels once more).
 
@@ -110,7 +111,7 @@ def composite_over(rgba: np.ndarray, bg: np.ndarray) -> np.ndarray:
     Blending is one channel at a time on (rows, W) planes: numpy's loops over a trailing
     axis of 3 (or a broadcast alpha of 1) are several times slower.
     CPU time a 1280x720 frame here: 24 ms as one broadcast expression, 8.5 ms by planes,
-    4.8 ms by words (every pixel empty or opaque), ~6 ms by words with the fade's rows."""
+    4.8 ms by words (every pixel empty or opaque), ~6.5 ms by words with the fade's rows."""
     fast = _select_over(rgba, bg)
     if fast is not None:
         return fast
