@@ -211,3 +211,26 @@ def test_blender_floor_fades_into_the_film_as_pyrender_does(tmp_path):
     assert a[0].max() == 0.0 and a[-1].min() > 0.999           # film above, mat below
     step = np.abs(np.diff(a, axis=0)).max()
     assert step < 0.4, f"the stage's coverage jumps by {step:.2f} between two rows"
+
+
+def test_the_exr_alpha_is_the_video_alpha(showreel):
+    """The floor's coverage is the same in an EXR (float target, scene-linear) as in the
+    8-bit frames (MP4/PNG): one alpha, whatever the format (premultiplied in both)."""
+    from sequencer.render import RenderOptions
+    from sequencer.render.camera_track import camera_for
+    from sequencer.render.loop import TimelineFrames
+    tl = showreel
+    k = _shot_frames(camera_for("score", tl, SIZE[0] / SIZE[1]))["wide"]
+    alpha = {}
+    for fmt in ("png", "exr"):
+        opts = RenderOptions(out=Path(f"unused.{fmt}"), format=fmt, size=SIZE, msaa=0,
+                             hud=False, progress=False).resolved(tl)
+        with TimelineFrames(tl, opts) as tf:
+            (_, payload), = tf.render([k])
+        a = payload["rgba"][..., 3]
+        alpha[fmt] = a.astype(np.float64) / (255.0 if a.dtype == np.uint8 else 1.0)
+        if fmt == "exr":
+            rgb = payload["rgba"][..., :3]
+            assert (rgb[alpha[fmt] == 0] == 0).all()        # premultiplied: nothing, no light
+    assert ((alpha["png"] > 0) & (alpha["png"] < 1)).sum() > SIZE[0]     # the fade is there
+    assert np.abs(alpha["png"] - alpha["exr"]).max() <= 1.0 / 255 + 1e-6
