@@ -49,7 +49,7 @@ import numpy as np
 
 from sequencer.core.errors import AssetError, RenderError
 from sequencer.render.scene_spec import STAGE, StageSpec, floor_fade, hex_to_srgb, srgb_to_linear
-from sequencer.render.stage_mesh import floor_mesh  # noqa: F401 (re-exported: blender.py)
+from sequencer.render.stage_mesh import floor_mesh
 
 __all__ = ["open_gl", "DancerScene", "EGL_PACKAGES", "background_gradient", "composite_over"]
 
@@ -361,9 +361,8 @@ class DancerScene:
         self.stage_centre = np.array([cx, 1.0, cz])
         self.floor_fade = (float(cx), float(cz)) + floor_fade(half, spec)
         floor = floor_mesh(cx, cz, half, spec)
-        # highest faces first (grid lines, the mat, its border, the floor): with the depth
-        # test each pixel of the mat is then shaded once, not once per layer (the floor is
-        # most of llvmpipe's work; the faces that overlap are never at equal depth)
+        # highest faces first (grid lines, mat, border, floor): the depth test then shades
+        # each pixel once, not once per layer (overlapping faces never tie in depth)
         order = np.argsort(-floor.triangles_center[:, 1], kind="stable")
         floor = trimesh.Trimesh(vertices=floor.vertices, faces=floor.faces[order],
                                 vertex_colors=floor.visual.vertex_colors, process=False)
