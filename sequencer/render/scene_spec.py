@@ -88,9 +88,9 @@ class StageSpec:
     ``thickness_m`` thick lying on the floor. Grid lines every ``grid_step_m``; every
     ``major_every``-th line is a major line.
 
-    The floor (``floor_colour``) is a disc under the mat, as far as the fade reaches: its
+    The floor (``floor_colour``) lies around the mat, as far as the fade reaches: its
     coverage (alpha) is 1 out to ``fade_start_m`` beyond the mat's corners and falls
-    (smoothstep of the distance from the stage centre) to 0 at ``fade_end_m`` beyond
+    (smoothstep in 1 / distance from the stage centre) to 0 at ``fade_end_m`` beyond
     them (``floor_fade``), and it is also hazed out toward the horizon: the stage's
     coverage falls to 0 as the view's angle below the horizon goes from
     ``horizon_haze_deg`` to 0 (so a low camera, which sees the whole fade in a few rows,
@@ -175,7 +175,7 @@ def stage_bounds(root_xz: np.ndarray, spec: StageSpec = STAGE) -> tuple[float, f
 
 def floor_fade(half: float, spec: StageSpec = STAGE) -> tuple[float, float]:
     """(start, end) radii, metres from the stage centre, of the floor's fade for a mat of
-    half size ``half``: alpha 1 inside start, 0 at end (and the floor disc ends there).
+    half size ``half``: alpha 1 inside start, 0 at end (and the floor's mesh ends there).
     Both are measured from the mat's corners (border included), so the mat and the
     dancer on it are never faded."""
     corner = mat_corner_radius(half, spec)

@@ -4,15 +4,17 @@
 
 Both engines build their stage from it: the pyrender scene (``render.scene``) draws it
 with the lean shader, which fades the floor's alpha with distance from the stage centre
-(``scene_spec.floor_fade``: compiled in as the ``FLOOR_FADE`` define); the Blender
-worker (``render.bpy_worker``) gets its vertices and gives it a material that fades the
-same way. The mesh itself has no alpha: every vertex colour is opaque, so the two
-engines share one description of where the floor ends.
+(``scene_spec.floor_fade``: compiled in as the ``FLOOR_FADE`` define) and toward the
+horizon (``HORIZON_HAZE``); the Blender worker (``render.bpy_worker``) gets its vertices
+and gives it a material that fades the same way. The fade is computed per pixel, not
+stored in the mesh (every vertex colour is opaque): vertex alpha over quads ~20 m long
+could only fade linearly, and Blender's Workbench ignores it anyway.
 
 The pieces, highest first (the pyrender scene sorts the faces that way, see its header):
 grid lines (y 0 .. 1.8 mm), the mat's top (y = 0) and sides, its border, and the floor
 (a ring at y = -thickness_m, the mat's underside, from the mat's outline out to a
-polygon of ``FLOOR_SIDES`` sides about the fade's end radius). Colours are stored linear (glTF/pyrender vertex colours are linear).
+polygon of ``FLOOR_SIDES`` sides about the fade's end radius). Colours are stored
+linear (glTF/pyrender vertex colours are linear).
 """
 from __future__ import annotations
 
