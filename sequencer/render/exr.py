@@ -12,7 +12,8 @@ Nuke's Read node shows the same layers:
 
 Cryptomatte follows the open specification (Psyop, "Cryptomatte: ID mattes with
 coverage", v1.2): one matte per body part (the character's joint names) and one named
-``stage`` for the mat; an ID is the name's MurmurHash3_x86_32 (seed 0, UTF-8), read as
+``stage`` for the stage (the mat and the floor around it: its coverage is the floor's
+alpha, fading to 0 toward the horizon); an ID is the name's MurmurHash3_x86_32 (seed 0, UTF-8), read as
 a float32 with its exponent kept away from 0 and 255; the header carries, under the key
 made of the first seven hex digits of the hash of the layer name
 (``ViewLayer.CryptoObject`` -> ``542cafa``):
