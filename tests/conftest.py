@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,19 @@ REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared"
 
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+# librosa's kernels are numba functions cached beside librosa's sources. Two pytest-xdist
+# workers filling an empty cache at once can pair a guvectorize wrapper's file from one
+# process with the kernel's file from the other (numba/numba#10128, open), and every later
+# process that loads the pair segfaults: on a fresh clone CI crashed in test_music's beat
+# tracker nine times over (each restarted worker loaded the same bad pair). Each worker
+# therefore gets its own cache folder (set before anything imports numba; a test's
+# `sequence` subprocess inherits it and runs while its worker waits); a NUMBA_CACHE_DIR
+# the user set is kept.
+# (the controller's choice reaches the workers through the environment: each replaces it)
+_NUMBA_PREFIX = os.path.join(tempfile.gettempdir(), f"sequencer-numba-{os.getuid()}-")
+if os.environ.get("NUMBA_CACHE_DIR", _NUMBA_PREFIX).startswith(_NUMBA_PREFIX):
+    os.environ["NUMBA_CACHE_DIR"] = _NUMBA_PREFIX + os.environ.get("PYTEST_XDIST_WORKER", "main")
 
 # CI (CI=true) runs every hypothesis test on a fixed, derandomised set of examples so a
 # green main stays green; a developer's run keeps random examples, which find new cases
