@@ -52,6 +52,7 @@ import numpy as np
 
 from sequencer.music.audio import Audio, AudioError, load
 from sequencer.music.grid import BeatGrid
+from sequencer.music.numba_lock import numba_cache_lock
 
 __all__ = ["analyse", "SR", "HOP", "TEMPO_OCTAVE"]
 
@@ -246,10 +247,11 @@ def analyse(source: str | os.PathLike | Audio | np.ndarray, sr: int | None = Non
     if rate != SR:
         import soxr
         y = soxr.resample(y, rate, SR, quality="HQ").astype(np.float32)
-    full, fine, low = _onsets(y, SR)
-    glob, local = _tempo_curve(y, SR, len(full))
-    _, frames = librosa.beat.beat_track(onset_envelope=full, sr=SR, hop_length=HOP,
-                                        bpm=local, units="frames", trim=False)
+    with numba_cache_lock():    # librosa's numba cache: one process at a time (numba_lock.py)
+        full, fine, low = _onsets(y, SR)
+        glob, local = _tempo_curve(y, SR, len(full))
+        _, frames = librosa.beat.beat_track(onset_envelope=full, sr=SR, hop_length=HOP,
+                                            bpm=local, units="frames", trim=False)
     frames = np.asarray(frames, dtype=int)
     if len(frames) < 2 * beats_per_bar:
         raise AudioError(name, f"no steady beat found ({len(frames)} beats)")
