@@ -112,3 +112,17 @@ def test_every_short_score_bakes_at_60_fps_with_no_acceleration_warning(tmp_path
         assert a60 == pytest.approx(a30, rel=0.06), (name, a30, a60)
         assert v60 <= MO.SPEED_MAX + 1e-9, (name, v60)
         assert sk60.ratio <= MO.SKATE_RATIO_MAX, (name, sk60.ratio)
+
+
+def test_the_peaks_are_read_as_the_records_are():
+    """read_motion's peaks (the lint row's figures) come from the same reading as check 9's
+    records: at 60 fps the same step and frame, and the raw figure counts the impacts."""
+    knots = np.zeros((11, 3))
+    knots[5, 1] = 0.3
+    r = MO.read_motion(_path_at(60, knots), 60, frames=np.arange(21) + 100, names=["wrist_l"])
+    rec = max((x for x in r.records if x.check == "joint.accel"), key=lambda x: x.figure)
+    assert r.accel_peak == (pytest.approx(rec.figure), "wrist_l", rec.frame) and rec.frame == 110
+    impact = np.zeros(21, bool)
+    impact[9:11] = True
+    e = MO.read_motion(_path_at(60, knots), 60, impact=impact)
+    assert e.accel < r.accel and e.accel_raw == pytest.approx(r.accel)

@@ -494,30 +494,17 @@ def _motion_checks(clip, skeleton, row: ClipRow, ex: MO.Exemptions) -> list[M.Vi
     r, t = clip.sample(np.arange(n, dtype=np.float64))
     pos, wrot = forward_kinematics(skeleton, r, t)
     frames = np.arange(n) % F
-    _, _, recs = MO.speed_violations(pos, clip.fps, frames, ex.impact_mask(frames),
-                                     skeleton.names, clip.name)
-    v = MO.joint_speed(pos, clip.fps)
-    a = MO.joint_accel(pos, clip.fps)
-    row.speed_m_s = float(v.max()) if v.size else 0.0
-    row.accel_m_s2 = float(a.max()) if a.size else 0.0
-    imp = ex.impact_mask(frames)
-    row.speed_peak = _peak(np.where((imp[1:] | imp[:-1])[:, None], 0.0, v), frames[1:],
-                           skeleton.names)
-    row.accel_peak = _peak(np.where(imp[1:-1, None], 0.0, a), frames[1:-1], skeleton.names)
+    rd = MO.read_motion(pos, clip.fps, frames, ex.impact_mask(frames), skeleton.names,
+                        clip.name)
+    recs = rd.records
+    row.speed_m_s, row.accel_m_s2 = rd.speed_raw, rd.accel_raw
+    row.speed_peak, row.accel_peak = RA.Peak(*rd.speed_peak), RA.Peak(*rd.accel_peak)
     row.low_cm = float(M.lowest_surface(pos[:F], skeleton.radius).min()) * 100
     m = F + 1 if clip.loop else F
     sk = MO.skating(pos[:m], wrot[:m], skeleton, clip.fps, counted=F, frames=frames[:m],
                     sweep=ex.sweep_masks(frames[:m]))
     row.skate_pct, row.contact_frames = sk.ratio * 100, sk.contact_frames
     return recs + MO.skate_violations(sk, clip.name)
-
-
-def _peak(values: np.ndarray, frames: np.ndarray, names) -> RA.Peak:
-    """The largest entry of a (samples, joints) array, with its joint and frame."""
-    if not values.size:
-        return RA.Peak(0.0)
-    k, j = np.unravel_index(int(np.argmax(values)), values.shape)
-    return RA.Peak(float(values[k, j]), names[j], int(frames[k]))
 
 
 # -------------------------------------------------------------------- library

@@ -62,7 +62,7 @@ from sequencer.core.speed import read_step as core_read_step
 
 __all__ = ["SPEED_MAX", "ACCEL_MAX", "READ_FPS", "read_step", "SKATE_SPEED_MAX", "SKATE_RATIO_MAX", "Skating",
            "skating_setup", "load_skating", "Exemptions", "load_exemptions", "joint_speed",
-           "joint_accel", "speed_violations", "slide_steps", "slide_speeds", "SkateResult", "skating",
+           "joint_accel", "MotionReading", "read_motion", "speed_violations", "slide_steps", "slide_speeds", "SkateResult", "skating",
            "skate_violations", "timeline_masks"]
 
 SPEED_MAX = THRESHOLDS["joint_speed_max_m_s"]
@@ -191,16 +191,42 @@ def _touched(mask: np.ndarray, lo: int, hi: int, m: int) -> np.ndarray:
     return out
 
 
-def speed_violations(positions: np.ndarray, fps: float, frames: Sequence[int] | None = None,
-                     impact: np.ndarray | None = None, names=None, clip: str = "",
-                     speed_max: float = SPEED_MAX, accel_max: float = ACCEL_MAX,
-                     ) -> tuple[float, float, list[Violation]]:
+@dataclass(frozen=True)
+class MotionReading:
+    """Speed and acceleration of N samples of every joint, read over steps of
+    ``read_step(fps)`` samples (``read_motion``).
+
+    speed, accel         : the worst figures outside declared impacts (m/s, m/s^2)
+    speed_raw, accel_raw : the same with the impacts counted
+    speed_peak, accel_peak : (value, joint name (or index), frame) of the worst outside
+                           impacts; (0.0, None, None) when there are too few samples
+    records              : check 9's violations (one per run of bad samples per joint)
+    """
+    speed: float
+    accel: float
+    speed_raw: float
+    accel_raw: float
+    speed_peak: tuple
+    accel_peak: tuple
+    records: list
+
+
+def _worst(values: np.ndarray, frames: np.ndarray, names) -> tuple:
+    """(value, joint, frame) of the largest entry of a (samples, joints) array."""
+    if not values.size:
+        return (0.0, None, None)
+    k, j = np.unravel_index(int(np.argmax(values)), values.shape)
+    return (float(values[k, j]), names[j] if names is not None else int(j), int(frames[k]))
+
+
+def read_motion(positions: np.ndarray, fps: float, frames: Sequence[int] | None = None,
+                impact: np.ndarray | None = None, names=None, clip: str = "",
+                speed_max: float = SPEED_MAX, accel_max: float = ACCEL_MAX) -> MotionReading:
     """Speed and acceleration of every joint over N samples, read over steps of
-    ``read_step(fps)`` samples: (worst speed m/s, worst acceleration m/s^2, records),
-    outside declared impact frames.
+    ``read_step(fps)`` samples, outside declared impact frames (``MotionReading``).
 
     frames : (N,) the frame number each sample shows (a loop's samples past its end wrap;
-             a timeline's are its own frames); records name these
+             a timeline's are its own frames); records and peaks name these
     impact : (N,) bool, samples that are declared impacts (exempt: their acceleration and
              the steps into and out of them)
     """
@@ -209,23 +235,37 @@ def speed_violations(positions: np.ndarray, fps: float, frames: Sequence[int] | 
     frames = np.arange(n) if frames is None else np.asarray(frames)
     impact = np.zeros(n, bool) if impact is None else np.asarray(impact, bool)
     recs: list[Violation] = []
-    worst_v = worst_a = 0.0
+    none = (0.0, None, None)
+    fig = {"v": 0.0, "a": 0.0, "v_raw": 0.0, "a_raw": 0.0, "v_peak": none, "a_peak": none}
     h = read_step(fps)
     if n >= h + 1:
         v = joint_speed(p, fps, h)
+        fig["v_raw"] = float(v.max())
         v[_touched(impact, 0, h, n - h)] = 0.0     # in place: no second (N, J) array
-        worst_v = float(v.max())
+        fig["v"], fig["v_peak"] = float(v.max()), _worst(v, frames[h:], names)
         recs += _runs(v, v > speed_max, frames[h:], "joint.speed", speed_max, "m/s", names,
                       clip, "joint faster than real breaking (step into this frame)")
         del v
     if n >= 2 * h + 1:
         a = joint_accel(p, fps, h)
+        fig["a_raw"] = float(a.max())
         a[_touched(impact, 1, 2 * h - 1, n - 2 * h)] = 0.0
-        worst_a = float(a.max())
+        fig["a"], fig["a_peak"] = float(a.max()), _worst(a, frames[h:n - h], names)
         recs += _runs(a, a > accel_max, frames[h:n - h], "joint.accel", accel_max, "m/s²",
                       names, clip, "one-frame acceleration beyond real breaking"
                       if h == 1 else f"acceleration beyond real breaking (read over {h} frames)")
-    return worst_v, worst_a, recs
+    return MotionReading(fig["v"], fig["a"], fig["v_raw"], fig["a_raw"], fig["v_peak"],
+                         fig["a_peak"], recs)
+
+
+def speed_violations(positions: np.ndarray, fps: float, frames: Sequence[int] | None = None,
+                     impact: np.ndarray | None = None, names=None, clip: str = "",
+                     speed_max: float = SPEED_MAX, accel_max: float = ACCEL_MAX,
+                     ) -> tuple[float, float, list[Violation]]:
+    """``read_motion``'s (worst speed m/s, worst acceleration m/s^2, records), outside
+    declared impact frames."""
+    r = read_motion(positions, fps, frames, impact, names, clip, speed_max, accel_max)
+    return r.speed, r.accel, r.records
 
 
 def _runs(values, bad, frames, check, limit, unit, names, clip, message) -> list[Violation]:

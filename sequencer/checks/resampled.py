@@ -68,16 +68,11 @@ def resampled_motion(clip, skeleton, fps: float, exemptions: MO.Exemptions | Non
         pos, _ = forward_kinematics(skeleton, r, tr)
         frames = np.rint(t).astype(np.int64) % F
         imp = _near_impact(t, ex, F, clip.loop)
-        _, _, rr = MO.speed_violations(pos, fps, frames, imp, skeleton.names, clip.name)
-        v = MO.joint_speed(pos, fps)
-        v[imp[1:] | imp[:-1]] = 0.0
-        a = MO.joint_accel(pos, fps)
-        a[imp[1:-1]] = 0.0
-        for key, vals, fr in (("v", v, frames[1:]), ("a", a, frames[1:-1])):
-            k, j = np.unravel_index(int(np.argmax(vals)), vals.shape)
-            if vals[k, j] > best[key].value:
-                best[key] = ResampledPeak(float(vals[k, j]), skeleton.names[j], int(fr[k]), fps, ph)
-        for rec in rr:
+        rd = MO.read_motion(pos, fps, frames, imp, skeleton.names, clip.name)
+        for key, (value, joint, frame) in (("v", rd.speed_peak), ("a", rd.accel_peak)):
+            if value > best[key].value:
+                best[key] = ResampledPeak(value, joint, frame, fps, ph)
+        for rec in rd.records:
             key = (rec.check, rec.joint, rec.frame)
             if key not in recs or rec.figure > recs[key].figure:
                 recs[key] = replace(rec, message=f"{rec.message} (played at {fps:g} fps: the "
